@@ -1,0 +1,35 @@
+#pragma once
+// Plain state shared by the contact laws. Conventions (PHYSICS.md section 1): n is the unit normal
+// from i to j, t = (-n_y, n_x). Forces are reported as acting on j (normal along n, repulsive
+// positive; shear along t); i takes the opposite. The moment acts +M on i and -M on j.
+
+namespace mhslide {
+
+// Kinematics of one contact over one step, as the integrator supplies them.
+struct ContactKinematics {
+  double overlap = 0;             // delta = r_i + r_j - |x_j - x_i|, m
+  double overlap_rate = 0;        // d delta/dt at the end of the step (dashpot velocity), m/s
+  double shear_increment = 0;     // du_s over the step (exact displacement increment), m
+  double shear_rate = 0;          // du_s/dt at the end of the step (dashpot velocity), m/s
+  double rotation_increment = 0;  // d theta = (omega_i - omega_j) dt, rad
+  double rotation_rate = 0;       // omega_i - omega_j at the end of the step, rad/s
+  double effective_mass = 0;      // m_i m_j/(m_i + m_j), or m_i at a wall, kg/m
+  double common_radius = 0;       // R_bar = 2 r_i r_j/(r_i + r_j), or r_i at a wall, m
+};
+
+// History carried by a contact from step to step (survives neighbour-list rebuilds).
+struct ContactHistory {
+  double shear_force = 0;     // elastic tangential force, N/m
+  double rolling_moment = 0;  // elastic rolling moment, N m/m
+  double max_overlap = 0;     // largest overlap reached (hysteretic normal law), m
+};
+
+// The forces a law returns for one contact.
+struct ContactForces {
+  double normal = 0;  // on j along n (repulsive positive), N/m
+  double shear = 0;   // on j along t, N/m
+  double moment = 0;  // +moment on i, -moment on j, N m/m
+  double dissipated_power = 0;  // by dashpots and sliding over this step / dt, W/m (energy ledger)
+};
+
+}  // namespace mhslide

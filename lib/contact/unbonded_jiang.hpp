@@ -1,0 +1,66 @@
+#pragma once
+// The study's unbonded contact (PHYSICS.md section 1, seed Eq 3-7): hysteretic normal spring,
+// tangential spring with Coulomb cap, Jiang rolling spring with cap, and viscous dashpots acting in
+// parallel outside the caps. The total normal force is clipped at >= 0 (no attraction), the normal
+// dashpot acts only while the elastic force is positive, and the shear dashpot is off while
+// sliding (PFC "slip" mode). Used for disk-disk and disk-wall contacts alike.
+#include <algorithm>
+#include <cmath>
+
+#include "contact/contact_state.hpp"
+#include "contact/hysteretic_normal.hpp"
+#include "contact/jiang_rolling.hpp"
+#include "contact/tangential_coulomb.hpp"
+#include "contact/viscous_dashpot.hpp"
+
+namespace mhslide {
+
+struct UnbondedJiangParams {
+  double normal_stiffness = 6e8;    // K_n, N/m
+  double plastic_ratio = 0.6;       // s_p = K_n/K_un
+  double shear_stiffness = 4e8;     // K_s, N/m
+  double friction = 0.5;            // mu
+  double rolling_width_ratio = 0.5; // beta
+  double normal_damping_ratio = 0.1;  // r_n
+  double shear_damping_ratio = 0.1;   // r_s
+  bool shear_dashpot_while_sliding = false;
+
+  // Largest spring stiffness seen by a disk (PHYSICS.md section 1): max(K_un, 3 K_s).
+  double critical_stiffness() const { return std::max(normal_stiffness / plastic_ratio, 3.0 * shear_stiffness); }
+};
+
+inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h) {
+  ContactForces f;
+  const HystereticNormalParams np{p.normal_stiffness, p.plastic_ratio};
+  const double elastic_normal = hysteretic_normal_force(np, k.overlap, h.max_overlap);
+  const DashpotCoefficients c = viscous_dashpot_coefficients(
+      {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, p.normal_stiffness, p.shear_stiffness,
+      p.rolling_width_ratio, k.common_radius);
+
+  double normal_viscous = elastic_normal > 0.0 ? c.normal * k.overlap_rate : 0.0;
+  double normal = elastic_normal + normal_viscous;
+  if (normal < 0.0) {  // no attraction: clip the total
+    normal_viscous = -elastic_normal;
+    normal = 0.0;
+  }
+
+  const bool sliding = tangential_coulomb_update({p.shear_stiffness, p.friction}, k.shear_increment, elastic_normal,
+                                                 h.shear_force);
+  double shear_viscous = (!sliding || p.shear_dashpot_while_sliding) ? -c.shear * k.shear_rate : 0.0;
+
+  double moment_viscous = 0.0;
+  if (p.rolling_width_ratio > 0.0) {
+    jiang_rolling_update({p.normal_stiffness, p.rolling_width_ratio}, k.common_radius, k.rotation_increment,
+                         elastic_normal, h.rolling_moment);
+    moment_viscous = -c.rolling * k.rotation_rate;
+  }
+
+  f.normal = normal;
+  f.shear = h.shear_force + shear_viscous;
+  f.moment = h.rolling_moment + moment_viscous;
+  // Power of the dashpots (always dissipative); friction and hysteresis are booked by the ledger.
+  f.dissipated_power = normal_viscous * k.overlap_rate - shear_viscous * k.shear_rate - moment_viscous * k.rotation_rate;
+  return f;
+}
+
+}  // namespace mhslide

@@ -1,0 +1,562 @@
+#include "integrate/dem_system.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numeric>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "core/error.hpp"
+#include "core/progress.hpp"
+
+namespace mhslide {
+
+namespace {
+
+inline int omp_threads_now() {
+#ifdef _OPENMP
+  return omp_get_num_threads();
+#else
+  return 1;
+#endif
+}
+inline int omp_thread_id() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+
+// Adapters so the kernel can call either law through one interface.
+struct JiangLaw {
+  UnbondedJiangParams p;
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return unbonded_jiang(p, k, h); }
+};
+struct PeerLaw {
+  LinearPeerParams p;
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return linear_peer(p, k, h); }
+};
+
+}  // namespace
+
+int DemSystem::threads() const {
+  int t = settings.threads;
+#ifdef _OPENMP
+  if (t <= 0) t = omp_get_max_threads();
+#else
+  t = 1;
+#endif
+  return std::max(1, t);
+}
+
+double DemSystem::critical_time_step() const {
+  double m_min = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < particles.size(); ++i) m_min = std::min(m_min, disk_mass(particles.radius[i], particles.density[i]));
+  double k_max = settings.law == ContactLaw::linear_peer ? settings.peer.critical_stiffness()
+                                                          : settings.jiang.critical_stiffness();
+  return std::sqrt(m_min / k_max);
+}
+
+void DemSystem::initialize() {
+  const std::size_t n = particles.size();
+  if (n == 0) throw InputError("the scene has no particles: check the input file or the generation options");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(particles.radius[i] > 0)) throw InputError("particle id " + std::to_string(particles.id[i]) + " has non-positive radius");
+    if (!(particles.density[i] > 0)) throw InputError("particle id " + std::to_string(particles.id[i]) + " has non-positive density");
+  }
+  particles.update_derived();
+  const double crit = critical_time_step();
+  dt_ = settings.time_step > 0 ? settings.time_step : settings.time_step_factor * crit;
+  if (!(dt_ > 0) || dt_ > crit) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "time step %.4g s is above the critical step %.4g s (sqrt(m_min/k_max)); lower time_step or "
+                  "time_step_factor below 1 (default 0.2)",
+                  dt_, crit);
+    throw InputError(buf);
+  }
+  double r_max = *std::max_element(particles.radius.begin(), particles.radius.end());
+  skin_ = settings.skin > 0 ? settings.skin : 0.2 * r_max;
+  if (lists_restored && contacts.start.size() == n + 1 && contacts.reference_x.size() == n) {
+    // keep the restored lists; the skin criterion continues from the stored reference positions
+    max_disp2_ = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = particles.x[i] - contacts.reference_x[i], dy = particles.y[i] - contacts.reference_y[i];
+      max_disp2_ = std::max(max_disp2_, dx * dx + dy * dy);
+    }
+  } else {
+    rebuild_neighbors();  // imports pending records (file order) before sorting
+  }
+  pending_records_.clear();
+  if (!forces_restored) evaluate_forces_frozen_history();
+}
+
+void DemSystem::set_pending_contacts(std::vector<ContactRecord> records) { pending_records_ = std::move(records); }
+
+void DemSystem::evaluate_forces_frozen_history() {
+  auto saved = contacts.history;
+  auto saved_w = contacts.wall_history;
+  compute_forces_dispatch();
+  contacts.history.swap(saved);
+  contacts.wall_history.swap(saved_w);
+}
+
+bool DemSystem::needs_rebuild() const {
+  double wall_max = 0;
+  for (const auto& w : walls) wall_max = std::max(wall_max, norm(w.displacement_since_build));
+  double pmax = std::sqrt(max_disp2_);
+  return 2.0 * pmax > skin_ || pmax + wall_max > skin_;
+}
+
+void DemSystem::remove_escaped() {
+  if (!settings.use_domain) return;
+  auto& p = particles;
+  std::vector<uint8_t> keep(p.size(), 1);
+  std::size_t gone = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!(p.x[i] >= settings.domain_x0 && p.x[i] <= settings.domain_x1 && p.y[i] >= settings.domain_y0 &&
+          p.y[i] <= settings.domain_y1)) {
+      keep[i] = 0;
+      ++gone;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "particle id %llu left the domain at (%.4g, %.4g) m, t = %.6g s: removed",
+                    (unsigned long long)p.id[i], p.x[i], p.y[i], time);
+      log_warning(buf);
+    }
+  }
+  if (!gone) return;
+  // Drop their contacts: export, compact, re-import by id mapping.
+  auto records = export_contacts();
+  std::vector<int64_t> new_index(p.size(), -1);
+  int64_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (keep[i]) new_index[i] = k++;
+  std::vector<ContactRecord> kept;
+  for (auto r : records) {
+    if (new_index[r.i] < 0) continue;
+    if (!r.is_wall && new_index[r.j] < 0) continue;
+    r.i = static_cast<uint32_t>(new_index[r.i]);
+    if (!r.is_wall) r.j = static_cast<uint32_t>(new_index[r.j]);
+    kept.push_back(r);
+  }
+  p.compact(keep);
+  removed_particles += gone;
+  contacts.clear();
+  rebuild_neighbors();
+  import_contacts(kept);
+}
+
+std::vector<ContactRecord> DemSystem::export_contacts() const {
+  std::vector<ContactRecord> out;
+  const auto& c = contacts;
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i) {
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e)
+      if (history_is_active(c.history[e])) out.push_back({i, c.partner[e], false, c.history[e]});
+    for (uint32_t e = c.wall_start[i]; e < c.wall_start[i + 1]; ++e)
+      if (history_is_active(c.wall_history[e])) out.push_back({i, c.wall_id[e], true, c.wall_history[e]});
+  }
+  return out;
+}
+
+void DemSystem::import_contacts(const std::vector<ContactRecord>& records) {
+  auto& c = contacts;
+  for (const auto& r0 : records) {
+    ContactRecord r = r0;
+    if (!r.is_wall && r.j < r.i) std::swap(r.i, r.j);
+    if (r.i + 1 >= c.start.size()) continue;
+    bool found = false;
+    if (r.is_wall) {
+      for (uint32_t e = c.wall_start[r.i]; e < c.wall_start[r.i + 1]; ++e)
+        if (c.wall_id[e] == r.j) { c.wall_history[e] = r.history; found = true; break; }
+    } else {
+      for (uint32_t e = c.start[r.i]; e < c.start[r.i + 1]; ++e)
+        if (c.partner[e] == r.j) { c.history[e] = r.history; found = true; break; }
+    }
+    (void)found;  // a record beyond the cutoff carries no force: it is dropped
+  }
+}
+
+void DemSystem::rebuild_neighbors() {
+  auto& p = particles;
+  const std::size_t n = p.size();
+  // 1. Keep the history of the old lists, addressed by particle index.
+  std::vector<ContactRecord> old = contacts.start.size() == n + 1 ? export_contacts() : std::vector<ContactRecord>{};
+  old.insert(old.end(), pending_records_.begin(), pending_records_.end());
+  pending_records_.clear();
+
+  // 2. Cell grid over the particles' bounding box; cells >= 2 r_max + skin (exact search).
+  double r_max = 0, x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (std::size_t i = 0; i < n; ++i) {
+    r_max = std::max(r_max, p.radius[i]);
+    x0 = std::min(x0, p.x[i]); x1 = std::max(x1, p.x[i]);
+    y0 = std::min(y0, p.y[i]); y1 = std::max(y1, p.y[i]);
+  }
+  const double cell = 2.0 * r_max + skin_;
+  const long ncx = std::max(1L, static_cast<long>((x1 - x0) / cell) + 1);
+  const long ncy = std::max(1L, static_cast<long>((y1 - y0) / cell) + 1);
+  if (static_cast<double>(ncx) * static_cast<double>(ncy) > 4e8)
+    throw RunError("particles are spread over too large an area for the cell grid: a particle has escaped; set a domain");
+  std::vector<uint32_t> cell_of(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    long cx = static_cast<long>((p.x[i] - x0) / cell), cy = static_cast<long>((p.y[i] - y0) / cell);
+    cx = std::clamp(cx, 0L, ncx - 1); cy = std::clamp(cy, 0L, ncy - 1);
+    cell_of[i] = static_cast<uint32_t>(cy * ncx + cx);
+  }
+  // Counting sort by cell (stable, so deterministic).
+  const std::size_t ncell = static_cast<std::size_t>(ncx * ncy);
+  std::vector<uint32_t> cell_start(ncell + 1, 0);
+  for (auto c : cell_of) cell_start[c + 1]++;
+  for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<uint32_t> order(n);
+  {
+    std::vector<uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (uint32_t i = 0; i < n; ++i) order[fill[cell_of[i]]++] = i;
+  }
+  if (settings.sort_particles) {
+    std::vector<uint32_t> new_index(n);
+    for (uint32_t k = 0; k < n; ++k) new_index[order[k]] = k;
+    p.permute(order);
+    for (auto& r : old) {
+      r.i = new_index[r.i];
+      if (!r.is_wall) r.j = new_index[r.j];
+    }
+    std::vector<uint32_t> new_cell(n);
+    for (uint32_t k = 0; k < n; ++k) new_cell[k] = cell_of[order[k]];
+    cell_of.swap(new_cell);
+    std::iota(order.begin(), order.end(), 0u);  // particles are now in cell order
+  }
+  // cell_members: the particles of each cell, in ascending index.
+  std::vector<uint32_t>& members = order;
+
+  // 3. Pair list (half stencil: own cell with j > i, then the four forward cells).
+  auto& c = contacts;
+  c.start.assign(n + 1, 0);
+  c.partner.clear();
+  c.partner.reserve(n * 3);
+  const int sx[4] = {1, -1, 0, 1}, sy[4] = {0, 1, 1, 1};
+  std::vector<uint32_t> tmp;
+  for (uint32_t i = 0; i < n; ++i) {
+    tmp.clear();
+    const uint32_t ci = cell_of[i];
+    const long cx = ci % ncx, cy = ci / ncx;
+    const double xi = p.x[i], yi = p.y[i], ri = p.radius[i];
+    auto scan = [&](long cxx, long cyy, bool same) {
+      if (cxx < 0 || cxx >= ncx || cyy >= ncy) return;
+      const std::size_t cc = static_cast<std::size_t>(cyy * ncx + cxx);
+      for (uint32_t m = cell_start[cc]; m < cell_start[cc + 1]; ++m) {
+        const uint32_t j = members[m];
+        if (same && j <= i) continue;
+        const double dx = p.x[j] - xi, dy = p.y[j] - yi, cut = ri + p.radius[j] + skin_;
+        if (dx * dx + dy * dy < cut * cut) tmp.push_back(j);
+      }
+    };
+    scan(cx, cy, true);
+    for (int s = 0; s < 4; ++s) scan(cx + sx[s], cy + sy[s], false);
+    std::sort(tmp.begin(), tmp.end());
+    // With sorting on, partners are > i; otherwise store the pair under the smaller index.
+    for (auto j : tmp) c.partner.push_back(j);
+    c.start[i + 1] = static_cast<uint32_t>(c.partner.size());
+  }
+  if (!settings.sort_particles) {
+    // Normalise to j > i: rebuild from the (i, j) pairs.
+    std::vector<std::pair<uint32_t, uint32_t>> pairs;
+    pairs.reserve(c.partner.size());
+    for (uint32_t i = 0; i < n; ++i)
+      for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e) pairs.emplace_back(std::min(i, c.partner[e]), std::max(i, c.partner[e]));
+    std::sort(pairs.begin(), pairs.end());
+    c.start.assign(n + 1, 0);
+    c.partner.clear();
+    for (auto& pr : pairs) { c.start[pr.first + 1]++; c.partner.push_back(pr.second); }
+    for (std::size_t i = 0; i < n; ++i) c.start[i + 1] += c.start[i];
+  }
+  c.history.assign(c.partner.size(), ContactHistory{});
+
+  // 4. Wall candidates.
+  c.wall_start.assign(n + 1, 0);
+  c.wall_id.clear();
+  for (uint32_t i = 0; i < n; ++i) {
+    for (uint32_t w = 0; w < walls.size(); ++w) {
+      if (!walls[w].active) continue;
+      Vec2 q = closest_point_on_segment(walls[w].a, walls[w].b, {p.x[i], p.y[i]});
+      double dx = q.x - p.x[i], dy = q.y - p.y[i], cut = p.radius[i] + skin_;
+      if (dx * dx + dy * dy < cut * cut) c.wall_id.push_back(w);
+    }
+    c.wall_start[i + 1] = static_cast<uint32_t>(c.wall_id.size());
+  }
+  c.wall_history.assign(c.wall_id.size(), ContactHistory{});
+  for (auto& w : walls) w.displacement_since_build = {};
+
+  // 5. Carry the history over.
+  import_contacts(old);
+  c.reference_x = p.x;
+  c.reference_y = p.y;
+  max_disp2_ = 0;
+  c.builds++;
+}
+
+std::size_t DemSystem::touching_contacts() const { return touching_; }
+
+template <class Law>
+void DemSystem::compute_forces(const Law& law) {
+  auto& p = particles;
+  auto& c = contacts;
+  const uint32_t n = static_cast<uint32_t>(p.size());
+  const int nthreads = threads();
+  if (ghosts_.size() != static_cast<std::size_t>(nthreads)) ghosts_.assign(nthreads, {});
+  wall_reaction_thread_.assign(nthreads, std::vector<Vec2>(walls.size()));
+  const double dt = dt_;
+  const bool predicted = settings.dashpot_velocity == DashpotVelocity::predicted;
+  const double* __restrict rvx = predicted ? p.vx_pred.data() : p.vx.data();
+  const double* __restrict rvy = predicted ? p.vy_pred.data() : p.vy.data();
+  const double* __restrict rom = predicted ? p.omega_pred.data() : p.omega.data();
+  const double* __restrict X = p.x.data();
+  const double* __restrict Y = p.y.data();
+  const double* __restrict VX = p.vx.data();
+  const double* __restrict VY = p.vy.data();
+  const double* __restrict OM = p.omega.data();
+  const double* __restrict R = p.radius.data();
+  const double* __restrict M = p.mass.data();
+  double* __restrict FX = p.fx.data();
+  double* __restrict FY = p.fy.data();
+  double* __restrict TQ = p.torque.data();
+  const uint32_t* __restrict start = c.start.data();
+  const uint32_t* __restrict partner = c.partner.data();
+  ContactHistory* __restrict hist = c.history.data();
+  double force_sum = 0;
+  std::size_t touching = 0;
+
+#pragma omp parallel num_threads(nthreads) reduction(+ : force_sum, touching)
+  {
+    const int tid = omp_thread_id();
+    const int nt = omp_threads_now();
+    const uint32_t i0 = static_cast<uint32_t>((static_cast<uint64_t>(n) * tid) / nt);
+    const uint32_t i1 = static_cast<uint32_t>((static_cast<uint64_t>(n) * (tid + 1)) / nt);
+    auto& ghosts = ghosts_[tid];
+    ghosts.clear();
+    auto& wreact = wall_reaction_thread_[tid];
+    for (uint32_t i = i0; i < i1; ++i) { FX[i] = 0; FY[i] = 0; TQ[i] = 0; }
+    for (uint32_t i = i0; i < i1; ++i) {
+      const double xi = X[i], yi = Y[i], ri = R[i], mi = M[i];
+      const double vxi = VX[i], vyi = VY[i], omi = OM[i];
+      const double rvxi = rvx[i], rvyi = rvy[i], romi = rom[i];
+      double fxi = 0, fyi = 0, tqi = 0;
+      for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
+        const uint32_t j = partner[e];
+        const double dx = X[j] - xi, dy = Y[j] - yi;
+        const double rj = R[j], rsum = ri + rj;
+        const double d2 = dx * dx + dy * dy;
+        ContactHistory& h = hist[e];
+        if (d2 >= rsum * rsum) {
+          if (history_is_active(h)) h = ContactHistory{};
+          continue;
+        }
+        const double d = std::sqrt(d2);
+        const double inv = 1.0 / d;
+        const double nx = dx * inv, ny = dy * inv, tx = -ny, ty = nx;
+        ContactKinematics k;
+        k.overlap = rsum - d;
+        const double dvx = VX[j] - vxi, dvy = VY[j] - vyi;
+        k.shear_increment = ((dvx * tx + dvy * ty) - (omi * ri + OM[j] * rj)) * dt;
+        k.rotation_increment = (omi - OM[j]) * dt;
+        const double pvx = rvx[j] - rvxi, pvy = rvy[j] - rvyi;
+        k.overlap_rate = -(pvx * nx + pvy * ny);
+        k.shear_rate = (pvx * tx + pvy * ty) - (romi * ri + rom[j] * rj);
+        k.rotation_rate = romi - rom[j];
+        const double mj = M[j];
+        k.effective_mass = mi * mj / (mi + mj);
+        k.common_radius = 2.0 * ri * rj / rsum;
+        const ContactForces f = law(k, h);
+        const double Fx = f.normal * nx + f.shear * tx, Fy = f.normal * ny + f.shear * ty;
+        const double tqj = -rj * f.shear - f.moment;
+        fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
+        if (j < i1) { FX[j] += Fx; FY[j] += Fy; TQ[j] += tqj; }
+        else ghosts.push_back({j, Fx, Fy, tqj});
+        force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
+        ++touching;
+      }
+      // Disk-wall contacts: the wall plays j, with the disk's mass and R_bar = r_i.
+      for (uint32_t e = c.wall_start[i]; e < c.wall_start[i + 1]; ++e) {
+        const uint32_t w = c.wall_id[e];
+        const Wall& wall = walls[w];
+        ContactHistory& h = c.wall_history[e];
+        const Vec2 q = closest_point_on_segment(wall.a, wall.b, {xi, yi});
+        const double dx = q.x - xi, dy = q.y - yi, d2 = dx * dx + dy * dy;
+        if (d2 >= ri * ri || d2 == 0.0) {
+          if (history_is_active(h)) h = ContactHistory{};
+          continue;
+        }
+        const double d = std::sqrt(d2), inv = 1.0 / d;
+        const double nx = dx * inv, ny = dy * inv, tx = -ny, ty = nx;
+        ContactKinematics k;
+        k.overlap = ri - d;
+        const double dvx = wall.velocity.x - vxi, dvy = wall.velocity.y - vyi;
+        k.shear_increment = ((dvx * tx + dvy * ty) - omi * ri) * dt;
+        k.rotation_increment = omi * dt;
+        const double pvx = wall.velocity.x - rvxi, pvy = wall.velocity.y - rvyi;
+        k.overlap_rate = -(pvx * nx + pvy * ny);
+        k.shear_rate = (pvx * tx + pvy * ty) - romi * ri;
+        k.rotation_rate = romi;
+        k.effective_mass = mi;
+        k.common_radius = ri;
+        const ContactForces f = law(k, h);
+        const double Fx = f.normal * nx + f.shear * tx, Fy = f.normal * ny + f.shear * ty;
+        fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
+        wreact[w].x += Fx; wreact[w].y += Fy;
+        force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
+        ++touching;
+      }
+      FX[i] += fxi; FY[i] += fyi; TQ[i] += tqi;
+    }
+  }
+  // Contributions to particles owned by later threads, applied in a fixed order.
+  for (int t = 0; t < nthreads; ++t)
+    for (const auto& g : ghosts_[t]) { FX[g.j] += g.fx; FY[g.j] += g.fy; TQ[g.j] += g.tq; }
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    Vec2 s{};
+    for (int t = 0; t < nthreads; ++t) s = s + wall_reaction_thread_[t][w];
+    walls[w].reaction = s;
+  }
+  contact_force_sum_ = force_sum;
+  touching_ = touching;
+}
+
+void DemSystem::compute_forces_dispatch() {
+  if (settings.law == ContactLaw::linear_peer) compute_forces(PeerLaw{settings.peer});
+  else compute_forces(JiangLaw{settings.jiang});
+}
+
+namespace {
+// Non-viscous local damping (PFC's): F - alpha |F| sign(v), per component.
+inline double locally_damped(double f, double v, double alpha) {
+  return alpha > 0 ? f - alpha * std::fabs(f) * (v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0)) : f;
+}
+}  // namespace
+
+void DemSystem::first_half_kick_and_drift() {
+  auto& p = particles;
+  const uint32_t n = static_cast<uint32_t>(p.size());
+  const double dt = dt_, h = 0.5 * dt, gx = gravity.x, gy = gravity.y, alpha = settings.local_damping;
+  const bool predicted = settings.dashpot_velocity == DashpotVelocity::predicted;
+  double* __restrict X = p.x.data();
+  double* __restrict Y = p.y.data();
+  double* __restrict VX = p.vx.data();
+  double* __restrict VY = p.vy.data();
+  double* __restrict OM = p.omega.data();
+  double* __restrict AN = p.angle.data();
+  const double* __restrict FX = p.fx.data();
+  const double* __restrict FY = p.fy.data();
+  const double* __restrict TQ = p.torque.data();
+  const double* __restrict IM = p.inv_mass.data();
+  const double* __restrict II = p.inv_inertia.data();
+  const double* __restrict MS = p.mass.data();
+  double* __restrict PX = p.vx_pred.data();
+  double* __restrict PY = p.vy_pred.data();
+  double* __restrict PO = p.omega_pred.data();
+  const double* __restrict RX = contacts.reference_x.data();
+  const double* __restrict RY = contacts.reference_y.data();
+  double maxd2 = 0;
+#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxd2)
+  for (uint32_t i = 0; i < n; ++i) {
+    const double ax = locally_damped(FX[i] + MS[i] * gx, VX[i], alpha) * IM[i];
+    const double ay = locally_damped(FY[i] + MS[i] * gy, VY[i], alpha) * IM[i];
+    const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
+    VX[i] += h * ax; VY[i] += h * ay; OM[i] += h * aw;
+    X[i] += dt * VX[i]; Y[i] += dt * VY[i]; AN[i] += dt * OM[i];
+    if (predicted) { PX[i] = VX[i] + h * ax; PY[i] = VY[i] + h * ay; PO[i] = OM[i] + h * aw; }
+    const double ddx = X[i] - RX[i], ddy = Y[i] - RY[i];
+    maxd2 = std::max(maxd2, ddx * ddx + ddy * ddy);
+  }
+  max_disp2_ = maxd2;
+  for (auto& w : walls) {
+    Vec2 d = dt * w.velocity;
+    w.a = w.a + d; w.b = w.b + d;
+    w.displacement_since_build = w.displacement_since_build + d;
+  }
+}
+
+void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
+  auto& p = particles;
+  const uint32_t n = static_cast<uint32_t>(p.size());
+  const double h = 0.5 * dt_, gx = gravity.x, gy = gravity.y, alpha = settings.local_damping;
+  double* __restrict VX = p.vx.data();
+  double* __restrict VY = p.vy.data();
+  double* __restrict OM = p.omega.data();
+  const double* __restrict FX = p.fx.data();
+  const double* __restrict FY = p.fy.data();
+  const double* __restrict TQ = p.torque.data();
+  const double* __restrict IM = p.inv_mass.data();
+  const double* __restrict II = p.inv_inertia.data();
+  const double* __restrict MS = p.mass.data();
+  double maxv2 = 0, unbalanced = 0;
+  int bad = 0;
+#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
+  for (uint32_t i = 0; i < n; ++i) {
+    const double Fx = FX[i] + MS[i] * gx, Fy = FY[i] + MS[i] * gy;
+    VX[i] += h * locally_damped(Fx, VX[i], alpha) * IM[i];
+    VY[i] += h * locally_damped(Fy, VY[i], alpha) * IM[i];
+    OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
+    const double v2 = VX[i] * VX[i] + VY[i] * VY[i];
+    if (!(v2 == v2)) bad++;
+    maxv2 = std::max(maxv2, v2);
+    if (measure_now) unbalanced += std::sqrt(Fx * Fx + Fy * Fy);
+  }
+  if (bad) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "NaN velocity in %d particles at t = %.6g s (step %llu): the run is unstable; lower "
+                  "the time step factor or check the stiffnesses", bad, time, (unsigned long long)step_count);
+    throw RunError(buf);
+  }
+  if (maxv2 > settings.max_speed * settings.max_speed) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "particle speed %.4g m/s exceeds max_speed %.4g m/s at t = %.6g s: the run is "
+                  "unstable or the loading too violent; lower the time step or raise max_speed", std::sqrt(maxv2),
+                  settings.max_speed, time);
+    throw RunError(buf);
+  }
+  if (out) {
+    out->max_speed = std::sqrt(maxv2);
+    out->mean_unbalanced_force = n ? unbalanced / n : 0;
+    out->mean_contact_force = touching_ ? contact_force_sum_ / static_cast<double>(touching_) : 0;
+    out->touching_contacts = touching_;
+  }
+}
+
+StepMeasures DemSystem::advance(uint64_t nsteps, bool measure_last) {
+  StepMeasures m;
+  for (uint64_t s = 0; s < nsteps; ++s) {
+    first_half_kick_and_drift();
+    if (needs_rebuild()) {
+      remove_escaped();
+      rebuild_neighbors();
+    }
+    compute_forces_dispatch();
+    const bool last = measure_last && s + 1 == nsteps;
+    second_half_kick(last, last ? &m : nullptr);
+    time += dt_;
+    ++step_count;
+  }
+  return m;
+}
+
+StepMeasures DemSystem::measure() const {
+  StepMeasures m;
+  const auto& p = particles;
+  double maxv2 = 0, unb = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    maxv2 = std::max(maxv2, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
+    const double Fx = p.fx[i] + p.mass[i] * gravity.x, Fy = p.fy[i] + p.mass[i] * gravity.y;
+    unb += std::sqrt(Fx * Fx + Fy * Fy);
+  }
+  m.max_speed = std::sqrt(maxv2);
+  m.mean_unbalanced_force = p.size() ? unb / p.size() : 0;
+  m.mean_contact_force = touching_ ? contact_force_sum_ / static_cast<double>(touching_) : 0;
+  m.touching_contacts = touching_;
+  return m;
+}
+
+}  // namespace mhslide

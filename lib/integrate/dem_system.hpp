@@ -1,0 +1,108 @@
+#pragma once
+// The DEM time loop: explicit velocity-Verlet integration of translation and rotation with
+// contact forces from one of the contact laws. Velocity-dependent forces (dashpots) use the
+// second-order velocity estimate v^{n+1} = v^{n+1/2} + dt/2 a^n, so they are not lagged half a step;
+// spring increments use the exact displacement over the step (dt v^{n+1/2}).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "contact/linear_peer.hpp"
+#include "contact/unbonded_jiang.hpp"
+#include "core/vec2.hpp"
+#include "neighbors/contact_list.hpp"
+#include "particles/particle_store.hpp"
+#include "walls/wall.hpp"
+
+namespace mhslide {
+
+enum class ContactLaw { unbonded_jiang, linear_peer };
+// Which velocity the dashpots see: the second-order estimate at the end of the step (default) or
+// the half-step velocity (the peers' convention, LAMMPS/LIGGGHTS nve/sphere).
+enum class DashpotVelocity { predicted, half_step };
+
+struct DemSettings {
+  ContactLaw law = ContactLaw::unbonded_jiang;
+  UnbondedJiangParams jiang;
+  LinearPeerParams peer;
+  DashpotVelocity dashpot_velocity = DashpotVelocity::predicted;
+  double time_step = 0;            // s; 0 = time_step_factor * critical
+  double time_step_factor = 0.2;   // dt / dt_crit
+  double skin = 0;                 // m; 0 = 0.1 * d_max
+  double local_damping = 0.0;      // alpha of non-viscous local damping (0 = off)
+  double max_speed = 1e3;          // m/s: above it the run stops (RunError)
+  bool sort_particles = true;      // reorder by cell at rebuilds (cache locality)
+  int threads = 0;                 // 0 = OpenMP default
+  // Particles whose centre leaves this rectangle are removed, counted and logged.
+  bool use_domain = false;
+  double domain_x0 = 0, domain_x1 = 0, domain_y0 = 0, domain_y1 = 0;
+};
+
+struct StepMeasures {
+  double max_speed = 0;              // m/s
+  double mean_unbalanced_force = 0;  // mean |F_contact + m g| over particles, N/m
+  double mean_contact_force = 0;     // mean |F| over touching contacts, N/m
+  double unbalanced_ratio() const { return mean_contact_force > 0 ? mean_unbalanced_force / mean_contact_force : 0; }
+  std::size_t touching_contacts = 0;
+};
+
+class DemSystem {
+ public:
+  ParticleStore particles;
+  std::vector<Wall> walls;
+  ContactList contacts;
+  DemSettings settings;
+  Vec2 gravity{0.0, -9.81};  // m/s^2
+  double time = 0;           // s, the stage clock
+  uint64_t step_count = 0;
+  uint64_t removed_particles = 0;
+  // Set by a state reader that restored the neighbour lists (with history and reference
+  // positions) and the forces of the last evaluation verbatim: initialize() then keeps them, so
+  // a resumed run continues bit for bit.
+  bool lists_restored = false;
+  bool forces_restored = false;
+
+  // Prepares derived arrays, the time step (refusing one above critical with InputError) and the
+  // first neighbour list. Call after particles, walls and settings are set.
+  void initialize();
+  double critical_time_step() const;  // sqrt(m_min / k_max)
+  double dt() const { return dt_; }
+  double skin() const { return skin_; }
+
+  // Advances n steps. If measure is set, the measures of the last step are returned.
+  StepMeasures advance(uint64_t n, bool measure = false);
+  // Measures of the current state (forces of the last evaluation).
+  StepMeasures measure() const;
+
+  void rebuild_neighbors();
+  // Evaluates the contact forces of the current state without advancing any contact history
+  // (used at start-up so the first half kick sees f^0).
+  void evaluate_forces_frozen_history();
+  std::vector<ContactRecord> export_contacts() const;            // touching or with history
+  void import_contacts(const std::vector<ContactRecord>& records); // after initialize()
+  // Contacts read from a file before initialize(): imported once the first lists are built.
+  void set_pending_contacts(std::vector<ContactRecord> records);
+  std::size_t touching_contacts() const;
+  int threads() const;
+
+ private:
+  template <class Law>
+  void compute_forces(const Law& law);
+  void first_half_kick_and_drift();
+  void second_half_kick(bool measure, StepMeasures* out);
+  void compute_forces_dispatch();
+  bool needs_rebuild() const;
+  void remove_escaped();
+
+  std::vector<ContactRecord> pending_records_;
+  double dt_ = 0;
+  double skin_ = 0;
+  double max_disp2_ = 0;
+  struct Ghost { uint32_t j; double fx, fy, tq; };
+  std::vector<std::vector<Ghost>> ghosts_;
+  std::vector<std::vector<Vec2>> wall_reaction_thread_;
+  double contact_force_sum_ = 0;
+  std::size_t touching_ = 0;
+};
+
+}  // namespace mhslide
