@@ -46,13 +46,15 @@ inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactK
 
   const bool sliding = tangential_coulomb_update({p.shear_stiffness, p.friction}, k.shear_increment, elastic_normal,
                                                  h.shear_force);
-  double shear_viscous = (!sliding || p.shear_dashpot_while_sliding) ? -c.shear * k.shear_rate : 0.0;
+  // A slack contact (no elastic normal force) transmits nothing, dashpots included.
+  const bool loaded = elastic_normal > 0.0;
+  double shear_viscous = loaded && (!sliding || p.shear_dashpot_while_sliding) ? -c.shear * k.shear_rate : 0.0;
 
   double moment_viscous = 0.0;
   if (p.rolling_width_ratio > 0.0) {
     jiang_rolling_update({p.normal_stiffness, p.rolling_width_ratio}, k.common_radius, k.rotation_increment,
                          elastic_normal, h.rolling_moment);
-    moment_viscous = -c.rolling * k.rotation_rate;
+    moment_viscous = loaded ? -c.rolling * k.rotation_rate : 0.0;
   }
 
   f.normal = normal;

@@ -69,7 +69,14 @@ void DemSystem::initialize() {
     if (!(particles.radius[i] > 0)) throw InputError("particle id " + std::to_string(particles.id[i]) + " has non-positive radius");
     if (!(particles.density[i] > 0)) throw InputError("particle id " + std::to_string(particles.id[i]) + " has non-positive density");
   }
-  particles.update_derived();
+  {
+    // update_derived() resets the working arrays; keep restored forces (exact resume).
+    std::vector<double> fx, fy, tq;
+    if (forces_restored) { fx = particles.fx; fy = particles.fy; tq = particles.torque; }
+    particles.update_derived();
+    if (forces_restored && fx.size() == n) { particles.fx = fx; particles.fy = fy; particles.torque = tq; }
+    else forces_restored = false;
+  }
   const double crit = critical_time_step();
   dt_ = settings.time_step > 0 ? settings.time_step : settings.time_step_factor * crit;
   if (!(dt_ > 0) || dt_ > crit) {
@@ -308,7 +315,8 @@ void DemSystem::compute_forces(const Law& law) {
   const uint32_t n = static_cast<uint32_t>(p.size());
   const int nthreads = threads();
   if (ghosts_.size() != static_cast<std::size_t>(nthreads)) ghosts_.assign(nthreads, {});
-  wall_reaction_thread_.assign(nthreads, std::vector<Vec2>(walls.size()));
+  if (wall_reaction_thread_.size() != static_cast<std::size_t>(nthreads)) wall_reaction_thread_.assign(nthreads, {});
+  for (auto& v : wall_reaction_thread_) v.assign(walls.size(), Vec2{});
   const double dt = dt_;
   const bool predicted = settings.dashpot_velocity == DashpotVelocity::predicted;
   const double* __restrict rvx = predicted ? p.vx_pred.data() : p.vx.data();

@@ -1,0 +1,59 @@
+#pragma once
+// Step 1 of the study (PHYSICS.md section 7): multilayer under-compaction (UCM, Jiang, Konrad &
+// Leroueil 2003) of a polydisperse disk assembly in a rectangular box under gravity. Each of n_L
+// layers holds the solid area of a final thickness H/n_L at the target void ratio e_t; it is
+// generated loose above the previous layer and pressed by a servo piston to e_i = e_t (1 + U_i),
+// U_i = U_1 (n_L - i)/(n_L - 1), so lower layers are left looser and are densified by the
+// compaction of the layers above. Then the piston is removed and the deposit relaxes to rest.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "integrate/dem_system.hpp"
+#include "particles/size_distribution.hpp"
+
+namespace mhslide {
+
+struct DepositParams {
+  double box_width = 3.4;          // m (model scale; 3400 m prototype)
+  double box_height = 2.4;         // m, wall height
+  double deposit_height = 2.35;    // m, final thickness aimed at
+  SizeDistribution psd;
+  double density = 2600.0;         // kg/m^3 (Table 1)
+  double target_void_ratio = 0.27; // e_t, planar (Table 1)
+  long layers = 12;                // n_L
+  double undercompaction_ratio = 0.10;  // U_1
+  double gravity = 9.81;           // m/s^2 (at most 100 g)
+  long seed = 1;
+  double local_damping = 0.7;      // quasi-static deposition
+  double compaction_friction = 0.5;     // mu while layers are generated and pressed
+  double generation_area_fraction = 0.45;  // solid fraction of a freshly generated layer
+  double piston_speed = 0.5;       // m/s, largest piston speed
+  double piston_max_stress = 5e4;  // Pa, the piston stops pushing above this stress
+  double equilibrium_ratio = 1e-3; // mean unbalanced force / mean contact force, final state
+  double layer_equilibrium_ratio = 1e-2;  // the same, for ending one layer's compaction
+  double equilibrium_max_speed = 1e-3;  // m/s
+  long max_steps_per_layer = 400000;
+  long max_final_steps = 2000000;
+};
+
+struct DepositReport {
+  std::vector<double> layer_bottom, layer_top;  // m
+  std::vector<double> layer_target_void_ratio;  // e_i at its own compaction
+  std::vector<double> layer_void_ratio;         // at the end of deposit
+  std::vector<long> layer_steps;
+  double interior_void_ratio = 0;  // away from the walls and the free surface
+  double final_unbalanced_ratio = 0, final_max_speed = 0;
+  double mean_overlap_ratio = 0;   // mean overlap / mean radius over touching pairs
+  long total_steps = 0;
+};
+
+void validate(const DepositParams& p);
+DepositReport run_deposit(DemSystem& sys, const DepositParams& p);
+
+// Void ratio of the disks whose area lies in [x0,x1]x[y0,y1], by exact-in-the-limit sampling on a
+// regular grid of spacing h (area inside any disk / window area).
+double planar_void_ratio_window(const ParticleStore& ps, double x0, double x1, double y0, double y1, double h);
+double mean_overlap_ratio(const DemSystem& sys);
+
+}  // namespace mhslide

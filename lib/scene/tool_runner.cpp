@@ -1,0 +1,141 @@
+#include "scene/tool_runner.hpp"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "mhslide/version.hpp"
+
+namespace mhslide {
+
+std::string iso8601_now() {
+  std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+ProvenanceEntry ToolContext::provenance(const std::string& status) const {
+  ProvenanceEntry p;
+  p.tool = tool;
+  p.version = kVersion;
+  p.git = kGitHash;
+  p.command = command_line;
+  p.config = config_text;
+  p.started = started;
+  p.finished = iso8601_now();
+  p.status = status;
+  return p;
+}
+
+namespace {
+
+// The value of --name VALUE or --name=VALUE in argv, if present.
+bool prescan(int argc, char** argv, const std::string& name, std::string& value) {
+  for (int k = 1; k < argc; ++k) {
+    std::string a = argv[k];
+    if (a == name && k + 1 < argc) { value = argv[k + 1]; return true; }
+    if (a.rfind(name + "=", 0) == 0) { value = a.substr(name.size() + 1); return true; }
+  }
+  return false;
+}
+
+void check_output_path(const std::string& out) {
+  std::string dir = ".";
+  auto slash = out.find_last_of('/');
+  if (slash != std::string::npos) dir = slash == 0 ? "/" : out.substr(0, slash);
+  struct stat st{};
+  if (stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    throw InputError("--out " + out + ": folder " + dir + " does not exist; create it first");
+  if (access(dir.c_str(), W_OK) != 0) throw InputError("--out " + out + ": folder " + dir + " is not writable");
+}
+
+}  // namespace
+
+int run_tool(int argc, char** argv, const ToolSpec& spec,
+             const std::function<void(ParameterSet&, ToolContext&)>& declare,
+             const std::function<void(ToolContext&)>& body) {
+  const std::string me = spec.name;
+  ToolContext ctx;
+  ctx.tool = spec.name;
+  ctx.started = iso8601_now();
+  for (int k = 0; k < argc; ++k) ctx.command_line += (k ? " " : "") + std::string(argv[k]);
+
+  CLI::App app{spec.description + "\nUnits are SI at model scale unless an option says prototype. Options override "
+               "the case file (--config, section [" + spec.name + "] or --section)."};
+  app.set_version_flag("--version", std::string(me) + " (mhslide " + kVersion + ", git " + kGitHash + ")");
+  app.set_config("--config", "", "Case file (TOML); its section [--section] supplies the options");
+  ctx.section = spec.name;
+  app.add_option("--section", ctx.section, "Section of the case file to read")->capture_default_str();
+  if (!spec.input_stages.empty()) {
+    std::string stages;
+    for (const auto& s : spec.input_stages) stages += (stages.empty() ? "" : ", ") + s;
+    auto* o = app.add_option("--in", ctx.in_path, "Input state file (HDF5) of stage: " + stages);
+    if (spec.input_required) o->required();
+  }
+  app.add_option("--out", ctx.out_path, "Output state file (HDF5); written atomically, with an .xdmf sidecar")
+      ->required();
+  app.add_option("--threads", ctx.threads, "OpenMP threads (0 = all cores) [-]")
+      ->capture_default_str()->check(CLI::Range(0, 1024));
+  ParameterSet ps(app);
+
+  try {
+    // The input's format and stage come first, before any other option or config validation.
+    std::string in;
+    if (!spec.input_stages.empty() && prescan(argc, argv, "--in", in)) {
+      std::string stage = read_stage(in);
+      bool ok = false;
+      for (const auto& s : spec.input_stages) ok = ok || s == stage;
+      if (!ok) {
+        std::string stages;
+        for (const auto& s : spec.input_stages) stages += (stages.empty() ? "" : ", ") + s;
+        throw InputError(in + " is a '" + stage + "' state; " + me + " needs one of: " + stages +
+                         " (run the stages in order)");
+      }
+    }
+    std::string section;
+    if (prescan(argc, argv, "--section", section)) ctx.section = section;
+    app.get_config_formatter_base()->section(ctx.section);
+    declare(ps, ctx);
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+      return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+      std::string msg = e.what();
+      for (auto& ch : msg) if (ch == '\n') ch = ' ';
+      std::fprintf(stderr, "%s: %s (see %s --help)\n", me.c_str(), msg.c_str(), me.c_str());
+      return 2;
+    }
+    if (auto* c = app.get_option("--config"); c && c->count() > 0) {
+      ctx.config_path = c->as<std::string>();
+      std::ifstream f(ctx.config_path);
+      std::stringstream ss;
+      ss << f.rdbuf();
+      ctx.config_text = ss.str();
+    }
+    check_output_path(ctx.out_path);
+    body(ctx);
+    return 0;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: %s\n", me.c_str(), e.what());
+    return 2;
+  } catch (const RunError& e) {
+    std::fprintf(stderr, "%s: %s\n", me.c_str(), e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", me.c_str(), e.what());
+    return 1;
+  }
+}
+
+}  // namespace mhslide

@@ -1,0 +1,39 @@
+#pragma once
+// The frame every stage executable shares (ARCHITECTURE.md, "The stages"): --config/--section
+// case files, --in/--out, --threads, --help and --version (exit 0), the input's format and stage
+// checked before anything else, CLI11 parse errors and bad input -> exit 2, failures while
+// running -> exit 1, each with a one-line message naming the cause and the fix.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "io/state_file.hpp"
+#include "params/parameter_set.hpp"
+
+namespace mhslide {
+
+struct ToolSpec {
+  std::string name;         // executable and default config section
+  std::string description;  // first line of --help
+  std::vector<std::string> input_stages;  // empty: the tool takes no --in
+  bool input_required = false;
+};
+
+struct ToolContext {
+  std::string tool;
+  std::string in_path, out_path;
+  std::string config_path, config_text, section;
+  std::string command_line;
+  std::string started;  // ISO 8601 UTC
+  long threads = 0;
+  // This run's provenance entry with the given status (finished = now).
+  ProvenanceEntry provenance(const std::string& status = "ok") const;
+};
+
+std::string iso8601_now();
+
+int run_tool(int argc, char** argv, const ToolSpec& spec,
+             const std::function<void(ParameterSet&, ToolContext&)>& declare,
+             const std::function<void(ToolContext&)>& body);
+
+}  // namespace mhslide
