@@ -4,6 +4,7 @@
 // second-order velocity estimate v^{n+1} = v^{n+1/2} + dt/2 a^n, so they are not lagged half a step;
 // spring increments use the exact displacement over the step (dt v^{n+1/2}).
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -42,7 +43,11 @@ struct StepMeasures {
   double max_speed = 0;              // m/s
   double mean_unbalanced_force = 0;  // mean |F_contact + m g| over particles, N/m
   double mean_contact_force = 0;     // mean |F| over touching contacts, N/m
-  double unbalanced_ratio() const { return mean_contact_force > 0 ? mean_unbalanced_force / mean_contact_force : 0; }
+  // Unbalanced over contact force; infinite while forces act but no contact carries any (free fall).
+  double unbalanced_ratio() const {
+    if (mean_contact_force > 0) return mean_unbalanced_force / mean_contact_force;
+    return mean_unbalanced_force > 0 ? std::numeric_limits<double>::infinity() : 0.0;
+  }
   std::size_t touching_contacts = 0;
 };
 

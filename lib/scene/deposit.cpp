@@ -188,7 +188,7 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
       if (check) {
         // Done when pressed to e_i (or stalled at the stress cap) and nearly at rest.
         const bool at_target = err < 1e-2 * h_final || sigma > 0.5 * p.piston_max_stress;
-        if (at_target && m.unbalanced_ratio() < p.layer_equilibrium_ratio && m.max_speed < 10 * p.equilibrium_max_speed) {
+        if (at_target && m.unbalanced_ratio() < p.layer_equilibrium_ratio) {
           settled = true;
           break;
         }

@@ -26,10 +26,10 @@ struct DepositParams {
   double gravity = 9.81;           // m/s^2 (at most 100 g)
   long seed = 1;
   double local_damping = 0.7;      // quasi-static deposition
-  double compaction_friction = 0.5;     // mu while layers are generated and pressed
+  double compaction_friction = 0.3;     // mu while layers are generated and pressed (docs/models.md)
   double generation_area_fraction = 0.45;  // solid fraction of a freshly generated layer
   double piston_speed = 0.5;       // m/s, largest piston speed
-  double piston_max_stress = 5e4;  // Pa, the piston stops pushing above this stress
+  double piston_max_stress = 1e6;  // Pa, the piston stops pushing above this stress
   double equilibrium_ratio = 1e-3; // mean unbalanced force / mean contact force, final state
   double layer_equilibrium_ratio = 1e-2;  // the same, for ending one layer's compaction
   double equilibrium_max_speed = 1e-3;  // m/s

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "params/case_file.hpp"
 #include "mhslide/version.hpp"
 
 namespace mhslide {
@@ -69,7 +70,7 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
   CLI::App app{spec.description + "\nUnits are SI at model scale unless an option says prototype. Options override "
                "the case file (--config, section [" + spec.name + "] or --section)."};
   app.set_version_flag("--version", std::string(me) + " (mhslide " + kVersion + ", git " + kGitHash + ")");
-  app.set_config("--config", "", "Case file (TOML); its section [--section] supplies the options");
+  app.add_option("--config", ctx.config_path, "Case file (TOML); its section [--section] supplies the options");
   ctx.section = spec.name;
   app.add_option("--section", ctx.section, "Section of the case file to read")->capture_default_str();
   if (!spec.input_stages.empty()) {
@@ -100,10 +101,45 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
     }
     std::string section;
     if (prescan(argc, argv, "--section", section)) ctx.section = section;
-    app.get_config_formatter_base()->section(ctx.section);
     declare(ps, ctx);
+    // The case file's section becomes option arguments placed before the command line's, for
+    // the options the command line does not set (the command line overrides the case file).
+    std::vector<std::string> args;
+    for (int k = argc - 1; k >= 1; --k) args.emplace_back(argv[k]);  // CLI11 parses a reversed vector
+    std::string config;
+    if (prescan(argc, argv, "--config", config)) {
+      std::ifstream f(config);
+      if (!f) throw InputError("cannot read case file " + config + ": no such file (give the path of a pipelines/*.toml)");
+      std::stringstream ss;
+      ss << f.rdbuf();
+      ctx.config_text = ss.str();
+      auto sections = case_sections(ctx.config_text);
+      bool found = false;
+      for (const auto& s : sections) found = found || s == ctx.section;
+      if (!found)
+        throw InputError("case file " + config + " has no section [" + ctx.section + "] (use --section to pick one)");
+      for (const auto& e : case_section_entries(ctx.config_text, ctx.section, config)) {
+        if (e.key == "config" || e.key == "section" || e.key == "in" || e.key == "out")
+          throw InputError(config + ":" + std::to_string(e.line) + ": '" + e.key + "' belongs on the command line");
+        const CLI::Option* opt = nullptr;
+        try { opt = app.get_option("--" + e.key); } catch (const CLI::OptionNotFound&) { opt = nullptr; }
+        if (!opt)
+          throw InputError(config + ":" + std::to_string(e.line) + ": unknown key '" + e.key + "' in [" + ctx.section +
+                           "] (see " + me + " --help for the keys)");
+        bool on_command_line = false;
+        for (const auto& name : opt->get_lnames()) {
+          std::string v;
+          on_command_line = on_command_line || prescan(argc, argv, "--" + name, v);
+          for (int k = 1; k < argc; ++k) on_command_line = on_command_line || std::string(argv[k]) == "--" + name ||
+                                                               std::string(argv[k]) == "--no-" + name;
+        }
+        if (on_command_line) continue;
+        if (e.is_bool) args.push_back(e.value == "true" ? "--" + e.key : "--no-" + opt->get_lnames().back());
+        else args.push_back("--" + e.key + "=" + e.value);
+      }
+    }
     try {
-      app.parse(argc, argv);
+      app.parse(args);
     } catch (const CLI::CallForHelp& e) {
       return app.exit(e);
     } catch (const CLI::CallForAllHelp& e) {
@@ -115,13 +151,6 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
       for (auto& ch : msg) if (ch == '\n') ch = ' ';
       std::fprintf(stderr, "%s: %s (see %s --help)\n", me.c_str(), msg.c_str(), me.c_str());
       return 2;
-    }
-    if (auto* c = app.get_option("--config"); c && c->count() > 0) {
-      ctx.config_path = c->as<std::string>();
-      std::ifstream f(ctx.config_path);
-      std::stringstream ss;
-      ss << f.rdbuf();
-      ctx.config_text = ss.str();
     }
     check_output_path(ctx.out_path);
     body(ctx);
