@@ -1,4 +1,5 @@
 #pragma once
+#include <cstdint>
 // Plain state shared by the contact laws. Conventions (PHYSICS.md section 1): n is the unit normal
 // from i to j, t = (-n_y, n_x). Forces are reported as acting on j (normal along n, repulsive
 // positive; shear along t); i takes the opposite. The moment acts +M on i and -M on j.
@@ -22,6 +23,7 @@ struct ContactHistory {
   double shear_force = 0;     // elastic tangential force, N/m
   double rolling_moment = 0;  // elastic rolling moment, N m/m
   double max_overlap = 0;     // largest overlap reached (hysteretic normal law), m
+  int32_t bond = -1;          // index into the bond store, -1 when the contact is not cemented
 };
 
 // The forces a law returns for one contact.
@@ -30,6 +32,8 @@ struct ContactForces {
   double shear = 0;   // on j along t, N/m
   double moment = 0;  // +moment on i, -moment on j, N m/m
   double dissipated_power = 0;  // by dashpots and sliding over this step / dt, W/m (energy ledger)
+  int32_t broken = 0;           // BreakMode of a bond that broke this step (0: none)
+  int32_t broken_kind = 0;      // the kind of that bond
 };
 
 }  // namespace mhslide

@@ -10,6 +10,7 @@
 #include <omp.h>
 #endif
 
+#include "contact/bonded_jiang.hpp"
 #include "core/error.hpp"
 #include "core/progress.hpp"
 
@@ -37,6 +38,11 @@ struct JiangLaw {
   UnbondedJiangParams p;
   ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return unbonded_jiang(p, k, h); }
 };
+struct JiangBondedLaw {
+  UnbondedJiangParams p;
+  BondState* bonds;
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return bonded_jiang(p, k, h, bonds); }
+};
 struct PeerLaw {
   LinearPeerParams p;
   ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return linear_peer(p, k, h); }
@@ -59,6 +65,8 @@ double DemSystem::critical_time_step() const {
   for (std::size_t i = 0; i < particles.size(); ++i) m_min = std::min(m_min, disk_mass(particles.radius[i], particles.density[i]));
   double k_max = settings.law == ContactLaw::linear_peer ? settings.peer.critical_stiffness()
                                                           : settings.jiang.critical_stiffness();
+  for (const auto& b : bonds)
+    if (b.kind != kUnbonded) k_max = std::max({k_max, b.normal_stiffness, 3.0 * b.shear_stiffness});
   return std::sqrt(m_min / k_max);
 }
 
@@ -137,25 +145,7 @@ void DemSystem::remove_escaped() {
     }
   }
   if (!gone) return;
-  // Drop their contacts: export, compact, re-import by id mapping.
-  auto records = export_contacts();
-  std::vector<int64_t> new_index(p.size(), -1);
-  int64_t k = 0;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if (keep[i]) new_index[i] = k++;
-  std::vector<ContactRecord> kept;
-  for (auto r : records) {
-    if (new_index[r.i] < 0) continue;
-    if (!r.is_wall && new_index[r.j] < 0) continue;
-    r.i = static_cast<uint32_t>(new_index[r.i]);
-    if (!r.is_wall) r.j = static_cast<uint32_t>(new_index[r.j]);
-    kept.push_back(r);
-  }
-  p.compact(keep);
-  removed_particles += gone;
-  contacts.clear();
-  rebuild_neighbors();
-  import_contacts(kept);
+  removed_particles += remove_particles(keep);
 }
 
 std::vector<ContactRecord> DemSystem::export_contacts() const {
@@ -308,6 +298,47 @@ void DemSystem::rebuild_neighbors() {
 
 std::size_t DemSystem::touching_contacts() const { return touching_; }
 
+void DemSystem::check_time_step() const {
+  const double crit = critical_time_step();
+  if (dt_ > crit) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "time step %.4g s is above the critical step %.4g s of the bonded assembly; lower "
+                  "time_step_factor or the bond stiffness", dt_, crit);
+    throw InputError(buf);
+  }
+}
+
+std::size_t DemSystem::intact_bonds(int32_t kind) const {
+  std::size_t n = 0;
+  for (const auto& b : bonds) n += b.kind == kind;
+  return n;
+}
+
+std::size_t DemSystem::remove_particles(const std::vector<uint8_t>& keep) {
+  auto& p = particles;
+  auto records = export_contacts();
+  std::vector<int64_t> new_index(p.size(), -1);
+  int64_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (keep[i]) new_index[i] = k++;
+  std::vector<ContactRecord> kept;
+  for (auto r : records) {
+    const bool gone = new_index[r.i] < 0 || (!r.is_wall && new_index[r.j] < 0);
+    if (gone) {
+      if (r.history.bond >= 0) bonds[r.history.bond].kind = kUnbonded;  // removed with its disk
+      continue;
+    }
+    r.i = static_cast<uint32_t>(new_index[r.i]);
+    if (!r.is_wall) r.j = static_cast<uint32_t>(new_index[r.j]);
+    kept.push_back(r);
+  }
+  const std::size_t gone = p.compact(keep);
+  contacts.clear();
+  pending_records_ = std::move(kept);
+  rebuild_neighbors();
+  return gone;
+}
+
 template <class Law>
 void DemSystem::compute_forces(const Law& law) {
   auto& p = particles;
@@ -315,6 +346,8 @@ void DemSystem::compute_forces(const Law& law) {
   const uint32_t n = static_cast<uint32_t>(p.size());
   const int nthreads = threads();
   if (ghosts_.size() != static_cast<std::size_t>(nthreads)) ghosts_.assign(nthreads, {});
+  if (breaks_thread_.size() != static_cast<std::size_t>(nthreads)) breaks_thread_.assign(nthreads, {});
+  const double time = this->time + dt_;  // the forces are those at the end of the step
   if (wall_reaction_thread_.size() != static_cast<std::size_t>(nthreads)) wall_reaction_thread_.assign(nthreads, {});
   for (auto& v : wall_reaction_thread_) v.assign(walls.size(), Vec2{});
   const double dt = dt_;
@@ -347,6 +380,8 @@ void DemSystem::compute_forces(const Law& law) {
     auto& ghosts = ghosts_[tid];
     ghosts.clear();
     auto& wreact = wall_reaction_thread_[tid];
+    auto& breaks = breaks_thread_[tid];
+    breaks.clear();
     for (uint32_t i = i0; i < i1; ++i) { FX[i] = 0; FY[i] = 0; TQ[i] = 0; }
     for (uint32_t i = i0; i < i1; ++i) {
       const double xi = X[i], yi = Y[i], ri = R[i], mi = M[i];
@@ -359,7 +394,7 @@ void DemSystem::compute_forces(const Law& law) {
         const double rj = R[j], rsum = ri + rj;
         const double d2 = dx * dx + dy * dy;
         ContactHistory& h = hist[e];
-        if (d2 >= rsum * rsum) {
+        if (d2 >= rsum * rsum && h.bond < 0) {  // a bond holds its disks also across a gap
           if (history_is_active(h)) h = ContactHistory{};
           continue;
         }
@@ -379,6 +414,7 @@ void DemSystem::compute_forces(const Law& law) {
         k.effective_mass = mi * mj / (mi + mj);
         k.common_radius = 2.0 * ri * rj / rsum;
         const ContactForces f = law(k, h);
+        if (f.broken) breaks.push_back({time, xi + ri * nx, yi + ri * ny, f.broken, f.broken_kind, i, j});
         const double Fx = f.normal * nx + f.shear * tx, Fy = f.normal * ny + f.shear * ty;
         const double tqj = -rj * f.shear - f.moment;
         fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
@@ -431,11 +467,18 @@ void DemSystem::compute_forces(const Law& law) {
   }
   contact_force_sum_ = force_sum;
   touching_ = touching;
+  for (int t = 0; t < nthreads; ++t)
+    for (auto b : breaks_thread_[t]) {
+      b.id_i = p.id[b.id_i];  // the kernel stored indices
+      b.id_j = p.id[b.id_j];
+      breaks.push_back(b);
+    }
 }
 
 void DemSystem::compute_forces_dispatch() {
   if (settings.law == ContactLaw::linear_peer) compute_forces(PeerLaw{settings.peer});
-  else compute_forces(JiangLaw{settings.jiang});
+  else if (bonds.empty()) compute_forces(JiangLaw{settings.jiang});
+  else compute_forces(JiangBondedLaw{settings.jiang, bonds.data()});
 }
 
 namespace {
@@ -468,10 +511,15 @@ void DemSystem::first_half_kick_and_drift() {
   const double* __restrict RX = contacts.reference_x.data();
   const double* __restrict RY = contacts.reference_y.data();
   double maxd2 = 0;
+  const StaticBuoyancy buoy = buoyancy;
+  const double gmag = std::sqrt(gx * gx + gy * gy);
+  const double* __restrict RHO = p.density.data();
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxd2)
   for (uint32_t i = 0; i < n; ++i) {
-    const double ax = locally_damped(FX[i] + MS[i] * gx, VX[i], alpha) * IM[i];
-    const double ay = locally_damped(FY[i] + MS[i] * gy, VY[i], alpha) * IM[i];
+    // Gravity less the static buoyancy (if on): the body force per unit mass.
+    const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
+    const double ax = locally_damped(FX[i] + MS[i] * gx * bf, VX[i], alpha) * IM[i];
+    const double ay = locally_damped(FY[i] + MS[i] * gy * bf, VY[i], alpha) * IM[i];
     const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
     VX[i] += h * ax; VY[i] += h * ay; OM[i] += h * aw;
     X[i] += dt * VX[i]; Y[i] += dt * VY[i]; AN[i] += dt * OM[i];
@@ -502,9 +550,14 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   const double* __restrict MS = p.mass.data();
   double maxv2 = 0, unbalanced = 0;
   int bad = 0;
+  const StaticBuoyancy buoy = buoyancy;
+  const double gmag = std::sqrt(gx * gx + gy * gy);
+  const double* __restrict RHO = p.density.data();
+  const double* __restrict Y = p.y.data();
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
   for (uint32_t i = 0; i < n; ++i) {
-    const double Fx = FX[i] + MS[i] * gx, Fy = FY[i] + MS[i] * gy;
+    const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
+    const double Fx = FX[i] + MS[i] * gx * bf, Fy = FY[i] + MS[i] * gy * bf;
     VX[i] += h * locally_damped(Fx, VX[i], alpha) * IM[i];
     VY[i] += h * locally_damped(Fy, VY[i], alpha) * IM[i];
     OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
@@ -557,7 +610,8 @@ StepMeasures DemSystem::measure() const {
   double maxv2 = 0, unb = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     maxv2 = std::max(maxv2, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
-    const double Fx = p.fx[i] + p.mass[i] * gravity.x, Fy = p.fy[i] + p.mass[i] * gravity.y;
+    const double bf = buoyancy.enabled ? 1.0 - buoyancy.density_at(p.y[i], norm(gravity)) / p.density[i] : 1.0;
+    const double Fx = p.fx[i] + p.mass[i] * gravity.x * bf, Fy = p.fy[i] + p.mass[i] * gravity.y * bf;
     unb += std::sqrt(Fx * Fx + Fy * Fy);
   }
   m.max_speed = std::sqrt(maxv2);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "contact/bond_state.hpp"
 #include "contact/linear_peer.hpp"
 #include "contact/unbonded_jiang.hpp"
 #include "core/vec2.hpp"
@@ -39,6 +40,28 @@ struct DemSettings {
   double domain_x0 = 0, domain_x1 = 0, domain_y0 = 0, domain_y1 = 0;
 };
 
+// Static buoyancy (PHYSICS.md section 7 step 3): an upward force V_disk rho_h(y) |g| on every
+// disk below the sea level, with rho_h the fluid's own compressible hydrostatic density,
+// 1/rho_h = 1/rho_top - |g| (sea_level - y)/K_f for rho = rho_ref exp((p - p_ref)/K_f).
+struct StaticBuoyancy {
+  bool enabled = false;
+  double sea_level = 3.2;          // y of the sea surface, m
+  double surface_density = 1000.0; // rho at the sea surface (p = p_ref), kg/m^3
+  double bulk_modulus = 2.2e9;     // K_f, Pa
+  double density_at(double y, double g) const {
+    if (y >= sea_level) return 0.0;
+    return 1.0 / (1.0 / surface_density - g * (sea_level - y) / bulk_modulus);
+  }
+};
+
+// One bond break: where, when and how (the break log of the state file).
+struct BondBreak {
+  double time = 0, x = 0, y = 0;  // s, m
+  int32_t mode = 0;               // BreakMode
+  int32_t kind = 0;               // the bond's kind before it broke
+  uint64_t id_i = 0, id_j = 0;    // particle ids
+};
+
 struct StepMeasures {
   double max_speed = 0;              // m/s
   double mean_unbalanced_force = 0;  // mean |F_contact + m g| over particles, N/m
@@ -61,6 +84,9 @@ class DemSystem {
   double time = 0;           // s, the stage clock
   uint64_t step_count = 0;
   uint64_t removed_particles = 0;
+  StaticBuoyancy buoyancy;
+  std::vector<BondState> bonds;     // indexed by ContactHistory::bond
+  std::vector<BondBreak> breaks;    // every break since the stage started
   // Set by a state reader that restored the neighbour lists (with history and reference
   // positions) and the forces of the last evaluation verbatim: initialize() then keeps them, so
   // a resumed run continues bit for bit.
@@ -80,6 +106,12 @@ class DemSystem {
   StepMeasures measure() const;
 
   void rebuild_neighbors();
+  // Removes the particles with keep[k] == 0 with their contacts (bonds included) and rebuilds
+  // the lists; returns how many went.
+  std::size_t remove_particles(const std::vector<uint8_t>& keep);
+  // Refuses (InputError) a time step above the critical one once bonds are installed.
+  void check_time_step() const;
+  std::size_t intact_bonds(int32_t kind) const;
   // Evaluates the contact forces of the current state without advancing any contact history
   // (used at start-up so the first half kick sees f^0).
   void evaluate_forces_frozen_history();
@@ -106,6 +138,7 @@ class DemSystem {
   struct Ghost { uint32_t j; double fx, fy, tq; };
   std::vector<std::vector<Ghost>> ghosts_;
   std::vector<std::vector<Vec2>> wall_reaction_thread_;
+  std::vector<std::vector<BondBreak>> breaks_thread_;
   double contact_force_sum_ = 0;
   std::size_t touching_ = 0;
 };

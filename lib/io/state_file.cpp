@@ -67,6 +67,32 @@ std::vector<double> interleave(const std::vector<double>& a, const std::vector<d
   return out;
 }
 
+// The bond fields stored per bonded contact (/contacts/bond_<name>) and per bond (/state/bonds).
+struct BondField {
+  const char* name;
+  double BondState::*member;
+};
+const BondField kBondFields[] = {
+    {"normal_force", &BondState::normal_force},
+    {"shear_force", &BondState::shear_force},
+    {"moment", &BondState::moment},
+    {"zero_force_overlap", &BondState::zero_force_overlap},
+    {"normal_stiffness", &BondState::normal_stiffness},
+    {"shear_stiffness", &BondState::shear_stiffness},
+    {"rolling_stiffness", &BondState::rolling_stiffness},
+    {"tensile_strength", &BondState::tensile_strength},
+    {"compressive_strength", &BondState::compressive_strength},
+    {"shear_strength", &BondState::shear_strength},
+    {"moment_strength", &BondState::moment_strength},
+    {"width", &BondState::width},
+};
+
+std::vector<int32_t> bond_indices(const std::vector<ContactHistory>& h) {
+  std::vector<int32_t> out(h.size());
+  for (std::size_t k = 0; k < h.size(); ++k) out[k] = h[k].bond;
+  return out;
+}
+
 // Columns of the history datasets: shear_force, rolling_moment, max_overlap.
 std::vector<double> history_rows(const std::vector<ContactHistory>& h) {
   std::vector<double> out(3 * h.size());
@@ -154,14 +180,18 @@ void write_contacts(hid_t file, const DemSystem& sys) {
   const auto records = sys.export_contacts();
   const auto& ids = sys.particles.id;
   std::vector<uint64_t> i, j;
-  std::vector<int32_t> kind(records.size(), 0);  // 0 unbonded: the only kind so far
+  std::vector<int32_t> kind;
   std::vector<double> shear, rolling, overlap;
+  std::vector<std::vector<double>> bond_columns(std::size(kBondFields));
   for (const auto& r : records) {
     i.push_back(ids[r.i]);
     j.push_back(r.is_wall ? kWallIdOffset + r.j : ids[r.j]);
     shear.push_back(r.history.shear_force);
     rolling.push_back(r.history.rolling_moment);
     overlap.push_back(r.history.max_overlap);
+    const BondState* b = r.history.bond >= 0 ? &sys.bonds[r.history.bond] : nullptr;
+    kind.push_back(b ? b->kind : kUnbonded);
+    for (std::size_t f = 0; f < std::size(kBondFields); ++f) bond_columns[f].push_back(b ? b->*kBondFields[f].member : 0.0);
   }
   h5::write_1d(file, "/contacts/i", i);
   h5::write_1d(file, "/contacts/j", j);
@@ -169,6 +199,29 @@ void write_contacts(hid_t file, const DemSystem& sys) {
   h5::write_1d(file, "/contacts/shear_force", shear);
   h5::write_1d(file, "/contacts/rolling_moment", rolling);
   h5::write_1d(file, "/contacts/max_overlap", overlap);
+  for (std::size_t f = 0; f < std::size(kBondFields); ++f)
+    h5::write_1d(file, std::string("/contacts/bond_") + kBondFields[f].name, bond_columns[f]);
+}
+
+void write_breaks(hid_t file, const std::vector<BondBreak>& breaks) {
+  std::vector<double> t, pos;
+  std::vector<int32_t> mode, kind;
+  std::vector<uint64_t> i, j;
+  for (const auto& b : breaks) {
+    t.push_back(b.time);
+    pos.push_back(b.x);
+    pos.push_back(b.y);
+    mode.push_back(b.mode);
+    kind.push_back(b.kind);
+    i.push_back(b.id_i);
+    j.push_back(b.id_j);
+  }
+  h5::write_1d(file, "/bonds/breaks/time", t);
+  h5::write_2d(file, "/bonds/breaks/position", pos, 2);
+  h5::write_1d(file, "/bonds/breaks/mode", mode);
+  h5::write_1d(file, "/bonds/breaks/kind", kind);
+  h5::write_1d(file, "/bonds/breaks/i", i);
+  h5::write_1d(file, "/bonds/breaks/j", j);
 }
 
 void write_walls(hid_t file, const std::vector<Wall>& walls) {
@@ -218,6 +271,16 @@ void write_engine_state(hid_t file, const DemSystem& sys) {
     h5::write_1d(g, "wall_id", widen(c.wall_id));
     h5::write_2d(g, "wall_history", history_rows(c.wall_history), 3);
     h5::write_2d(g, "reference_position", interleave(c.reference_x, c.reference_y), 2);
+    h5::write_1d(g, "neighbor_bond", bond_indices(c.history));
+    h5::write_1d(g, "wall_bond", bond_indices(c.wall_history));
+    std::vector<int32_t> kinds;
+    for (const auto& b : sys.bonds) kinds.push_back(b.kind);
+    h5::write_1d(g, "bonds/kind", kinds);
+    for (const auto& fld : kBondFields) {
+      std::vector<double> col;
+      for (const auto& b : sys.bonds) col.push_back(b.*fld.member);
+      h5::write_1d(g, std::string("bonds/") + fld.name, col);
+    }
   }
   if (forces_match(sys)) {
     h5::write_2d(g, "force", interleave(sys.particles.fx, sys.particles.fy), 2);
@@ -475,7 +538,8 @@ std::vector<Wall> read_walls(hid_t f, const std::string& path) {
 // /contacts as records with particle indices; records naming unknown particles or walls are
 // skipped (a later stage may have removed particles or walls).
 std::vector<ContactRecord> read_contacts(hid_t f, const std::string& path, const ParticleStore& p,
-                                         std::size_t wall_count, std::size_t& skipped) {
+                                         std::size_t wall_count, std::size_t& skipped,
+                                         std::vector<BondState>& bonds) {
   std::vector<ContactRecord> records;
   skipped = 0;
   if (!h5::exists(f, "/contacts")) return records;
@@ -491,7 +555,10 @@ std::vector<ContactRecord> read_contacts(hid_t f, const std::string& path, const
   const auto shear = optional("shear_force");
   const auto rolling = optional("rolling_moment");
   const auto overlap = optional("max_overlap");
-  // /contacts/kind is 0 (unbonded) for every record so far; bonds will read it.
+  std::vector<int32_t> kind(m, kUnbonded);
+  if (h5::exists(f, "/contacts/kind")) kind = read_column<int32_t>(f, path, "/contacts/kind", m);
+  std::vector<std::vector<double>> bond_columns;
+  for (const auto& fld : kBondFields) bond_columns.push_back(optional((std::string("bond_") + fld.name).c_str()));
   std::unordered_map<uint64_t, uint32_t> index;
   index.reserve(p.size());
   for (std::size_t k = 0; k < p.size(); ++k) index.emplace(p.id[k], static_cast<uint32_t>(k));
@@ -521,9 +588,36 @@ std::vector<ContactRecord> read_contacts(hid_t f, const std::string& path, const
       r.j = jt->second;
     }
     r.history = {shear[k], rolling[k], overlap[k]};
+    if (kind[k] == kContactBond || kind[k] == kMhBond) {
+      BondState b;
+      b.kind = kind[k];
+      for (std::size_t c = 0; c < std::size(kBondFields); ++c) b.*kBondFields[c].member = bond_columns[c][k];
+      if (!(b.normal_stiffness > 0))
+        throw InputError(path + ": contact " + std::to_string(k) + " is bonded (kind " + std::to_string(kind[k]) +
+                         ") but has no /contacts/bond_normal_stiffness (docs/state-format.md)");
+      r.history.bond = static_cast<int32_t>(bonds.size());
+      bonds.push_back(b);
+    } else if (kind[k] != kUnbonded) {
+      throw InputError(path + ": /contacts/kind holds " + std::to_string(kind[k]) + "; known kinds are 0, 1, 2");
+    }
     records.push_back(r);
   }
   return records;
+}
+
+std::vector<BondBreak> read_breaks(hid_t f, const std::string& path) {
+  std::vector<BondBreak> out;
+  if (!h5::exists(f, "/bonds/breaks/time")) return out;
+  const auto t = h5::read_1d<double>(f, "/bonds/breaks/time");
+  const std::size_t m = t.size();
+  const auto pos = h5::read_2d<double>(f, "/bonds/breaks/position");
+  const auto mode = read_column<int32_t>(f, path, "/bonds/breaks/mode", m);
+  const auto kind = read_column<int32_t>(f, path, "/bonds/breaks/kind", m);
+  const auto i = read_column<uint64_t>(f, path, "/bonds/breaks/i", m);
+  const auto j = read_column<uint64_t>(f, path, "/bonds/breaks/j", m);
+  if (pos.rows != m) throw InputError(path + ": /bonds/breaks/position has " + std::to_string(pos.rows) + " rows, not " + std::to_string(m));
+  for (std::size_t k = 0; k < m; ++k) out.push_back({t[k], pos(k, 0), pos(k, 1), mode[k], kind[k], i[k], j[k]});
+  return out;
 }
 
 // A CSR offset array: n + 1 entries, starting at 0, non-decreasing, ending at the entry count,
@@ -579,6 +673,29 @@ std::pair<bool, bool> read_engine_state(hid_t f, const std::string& path, DemSys
       c.wall_id = narrow(wid);
       c.wall_history = histories(whistory);
       split_pairs(h5::read_2d<double>(g, "reference_position"), c.reference_x, c.reference_y);
+      if (h5::exists(g, "neighbor_bond") && h5::exists(g, "bonds/kind")) {
+        const auto nb = h5::read_1d<int32_t>(g, "neighbor_bond");
+        const auto wb = h5::read_1d<int32_t>(g, "wall_bond");
+        const auto kinds = h5::read_1d<int32_t>(g, "bonds/kind");
+        if (nb.size() != c.history.size() || wb.size() != c.wall_history.size())
+          throw InputError(path + ": /state/neighbor_bond does not match the neighbour list; delete /state");
+        std::vector<BondState> bonds(kinds.size());
+        for (std::size_t k = 0; k < kinds.size(); ++k) bonds[k].kind = kinds[k];
+        for (const auto& fld : kBondFields) {
+          const auto col = h5::read_1d<double>(g, std::string("bonds/") + fld.name);
+          if (col.size() != bonds.size()) throw InputError(path + ": /state/bonds columns differ in length; delete /state");
+          for (std::size_t k = 0; k < bonds.size(); ++k) bonds[k].*fld.member = col[k];
+        }
+        for (std::size_t k = 0; k < nb.size(); ++k) {
+          if (nb[k] >= static_cast<int32_t>(bonds.size())) throw InputError(path + ": /state/neighbor_bond out of range");
+          c.history[k].bond = nb[k];
+        }
+        for (std::size_t k = 0; k < wb.size(); ++k) {
+          if (wb[k] >= static_cast<int32_t>(bonds.size())) throw InputError(path + ": /state/wall_bond out of range");
+          c.wall_history[k].bond = wb[k];
+        }
+        sys.bonds = std::move(bonds);
+      }
       if (h5::has_attribute(g, "neighbor_builds")) c.builds = h5::read_uint_attribute(g, "neighbor_builds");
       lists = true;
     } else {
@@ -630,6 +747,7 @@ void write_state(const std::string& path, const DemSystem& sys, const StateHeade
       write_contacts(f, sys);
       write_walls(f, sys.walls);
       write_engine_state(f, sys);
+      write_breaks(f, sys.breaks);
       if (extra) extra(f);
       // The sidecar describes /particles only; /fluid and /frames grids are not in it yet.
       f.close();
@@ -670,14 +788,20 @@ StateFile read_state(const std::string& path, DemSystem& sys, const std::vector<
   in.settings = sys.settings;
   read_particles(f, path, in.particles);
   in.walls = read_walls(f, path);
-  auto records = read_contacts(f, path, in.particles, in.walls.size(), out.contacts_skipped);
+  std::vector<BondState> contact_bonds;
+  auto records = read_contacts(f, path, in.particles, in.walls.size(), out.contacts_skipped, contact_bonds);
   out.contacts_read = records.size();
   const auto [lists, forces] = read_engine_state(f, path, in, out.dt);
+  // Bonds: verbatim from /state with the lists, else from /contacts (indices in the records).
+  if (!lists) in.bonds = std::move(contact_bonds);
+  in.breaks = read_breaks(f, path);
   out.provenance = read_provenance(f);
 
   sys.particles = std::move(in.particles);
   sys.walls = std::move(in.walls);
   sys.contacts = std::move(in.contacts);
+  sys.bonds = std::move(in.bonds);
+  sys.breaks = std::move(in.breaks);
   sys.time = out.header.time;
   sys.gravity = {0.0, -out.header.gravity};
   sys.step_count = in.step_count;

@@ -26,7 +26,7 @@ struct ContactList {
 };
 
 inline bool history_is_active(const ContactHistory& h) {
-  return h.max_overlap != 0.0 || h.shear_force != 0.0 || h.rolling_moment != 0.0;
+  return h.max_overlap != 0.0 || h.shear_force != 0.0 || h.rolling_moment != 0.0 || h.bond >= 0;
 }
 
 // A contact with history, addressed by particle indices (j is a wall index when is_wall).

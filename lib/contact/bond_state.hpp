@@ -1,0 +1,35 @@
+#pragma once
+// State of one cemented contact: a contact bond (PHYSICS.md section 3) or an MH bond (section 2).
+// Bonds live in a store indexed from the contact history (ContactHistory::bond), so an unbonded
+// contact carries no bond data and pays no bond checks.
+#include <cstdint>
+
+namespace mhslide {
+
+enum ContactKind : int32_t { kUnbonded = 0, kContactBond = 1, kMhBond = 2 };
+enum BreakMode : int32_t { kNoBreak = 0, kBreakTension = 1, kBreakCrushing = 2, kBreakShearRolling = 3, kBreakShear = 4 };
+
+struct BondState {
+  int32_t kind = kUnbonded;  // kContactBond or kMhBond while intact; kUnbonded once broken
+  // Elastic forces carried by the bond (incremental; a bond installed on a loaded contact keeps
+  // its forces). Normal positive in compression, as the unbonded law.
+  double normal_force = 0;  // N/m
+  double shear_force = 0;   // N/m, on j along t
+  double moment = 0;        // N m/m, +M on i
+  // The bonded normal force is K_n^b (delta - zero_force_overlap): exact in the overlap, so it
+  // does not drift. Installing on a loaded contact sets zero_force_overlap = delta - F_n/K_n^b.
+  double zero_force_overlap = 0;  // m
+  // Stiffnesses of the bonded springs.
+  double normal_stiffness = 0;   // K_n^b, N/m
+  double shear_stiffness = 0;    // K_s^b, N/m
+  double rolling_stiffness = 0;  // K_m^b, N m/rad per metre (0 for a contact bond)
+  // Strengths. Contact bond: tensile_strength and shear_strength (N/m). MH bond: R_t, R_c, R_s0
+  // (N/m), R_m0 (N m/m) of the envelope of PHYSICS.md section 2.4, and the width B.
+  double tensile_strength = 0;
+  double compressive_strength = 0;
+  double shear_strength = 0;
+  double moment_strength = 0;
+  double width = 0;  // B, m
+};
+
+}  // namespace mhslide

@@ -1,0 +1,67 @@
+#pragma once
+// A contact that may be cemented: while its bond (contact bond, PHYSICS.md section 3, or MH bond,
+// section 2) is intact the bonded springs carry the load, with the section 1 dashpots in parallel;
+// when it breaks the forces are handed to the unbonded law by the rules of section 2.5 (and 3),
+// and from then on the contact is the unbonded one of section 1 (no re-bonding).
+#include <algorithm>
+#include <cmath>
+
+#include "contact/bond_state.hpp"
+#include "contact/contact_bond.hpp"
+#include "contact/mh_bond.hpp"
+#include "contact/unbonded_jiang.hpp"
+
+namespace mhslide {
+
+// Hands a broken bond's forces to the unbonded history (section 2.5): tension zeroes everything
+// (the plastic overlap is set so the unloading branch starts at zero force); compression keeps
+// the contact loaded (delta_max = delta) with shear and moment capped at the unbonded limits.
+inline void hand_over_broken_bond(const UnbondedJiangParams& p, const BondState& b, const ContactKinematics& k,
+                                  BreakMode mode, ContactHistory& h) {
+  h.bond = -1;
+  const bool zero_all = b.normal_force <= 0.0 || (b.kind == kContactBond && mode == kBreakTension);
+  if (zero_all || k.overlap <= 0.0) {
+    h.shear_force = 0.0;
+    h.rolling_moment = 0.0;
+    h.max_overlap = (k.overlap > 0.0 && p.plastic_ratio < 1.0) ? k.overlap / (1.0 - p.plastic_ratio) : 0.0;
+    return;
+  }
+  h.max_overlap = k.overlap;
+  const double fn = p.normal_stiffness * k.overlap;
+  h.shear_force = std::copysign(std::min(std::fabs(b.shear_force), p.friction * fn), b.shear_force);
+  const double cap = jiang_rolling_cap({p.normal_stiffness, p.rolling_width_ratio}, k.common_radius, fn);
+  h.rolling_moment = b.kind == kMhBond ? std::copysign(std::min(std::fabs(b.moment), cap), b.moment) : 0.0;
+}
+
+inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h,
+                                  BondState* bonds) {
+  if (h.bond < 0) return unbonded_jiang(p, k, h);
+  BondState& b = bonds[h.bond];
+  const BreakMode mode = b.kind == kContactBond ? contact_bond_update(b, k.overlap, k.shear_increment)
+                                                : mh_bond_update(b, k.overlap, k.shear_increment, k.rotation_increment);
+  if (mode == kNoBreak) {
+    const DashpotCoefficients c = viscous_dashpot_coefficients(
+        {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, b.normal_stiffness, b.shear_stiffness,
+        b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius);
+    ContactForces f;
+    const double nv = c.normal * k.overlap_rate, sv = -c.shear * k.shear_rate, mv = -c.rolling * k.rotation_rate;
+    f.normal = b.normal_force + nv;
+    f.shear = b.shear_force + sv;
+    f.moment = b.moment + mv;
+    f.dissipated_power = nv * k.overlap_rate - sv * k.shear_rate - mv * k.rotation_rate;
+    return f;
+  }
+  hand_over_broken_bond(p, b, k, mode, h);
+  const int32_t kind = b.kind;
+  b.kind = kUnbonded;
+  // The increments of this step are already in the handed-over forces.
+  ContactKinematics k0 = k;
+  k0.shear_increment = 0.0;
+  k0.rotation_increment = 0.0;
+  ContactForces f = unbonded_jiang(p, k0, h);
+  f.broken = mode;
+  f.broken_kind = kind;
+  return f;
+}
+
+}  // namespace mhslide
