@@ -1,0 +1,40 @@
+#include "integrate/equilibrium.hpp"
+
+#include <cstdio>
+
+#include "core/error.hpp"
+#include "core/progress.hpp"
+
+namespace mhslide {
+
+StepMeasures relax_to_equilibrium(DemSystem& sys, const EquilibriumCriterion& c, const std::string& label,
+                                  const std::function<void(const StepMeasures&)>& on_check) {
+  const double t0 = sys.time;
+  Progress prog(label, static_cast<double>(c.max_steps) * sys.dt());
+  long steps = 0;
+  StepMeasures m;
+  while (steps < c.max_steps) {
+    m = sys.advance(static_cast<uint64_t>(c.check_interval), true);
+    steps += c.check_interval;
+    if (on_check) on_check(m);
+    if (m.unbalanced_ratio() < c.ratio && (c.max_speed <= 0 || m.max_speed < c.max_speed)) {
+      char extra[120];
+      std::snprintf(extra, sizeof extra, "equilibrium after %ld steps: ratio %.2e, vmax %.2e m/s", steps,
+                    m.unbalanced_ratio(), m.max_speed);
+      prog.finish(extra);
+      return m;
+    }
+    char extra[120];
+    std::snprintf(extra, sizeof extra, "relaxing: ratio %.2e (< %.0e), vmax %.2e m/s (< %.0e)", m.unbalanced_ratio(),
+                  c.ratio, m.max_speed, c.max_speed);
+    prog.update(sys.time - t0, extra);
+  }
+  char buf[240];
+  std::snprintf(buf, sizeof buf,
+                "%s: no equilibrium within %ld steps (ratio %.2e, needed < %.0e; vmax %.2e m/s, needed < %.0e): raise "
+                "the step budget or relax the criterion",
+                label.c_str(), c.max_steps, m.unbalanced_ratio(), c.ratio, m.max_speed, c.max_speed);
+  throw RunError(buf);
+}
+
+}  // namespace mhslide

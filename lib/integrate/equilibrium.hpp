@@ -1,0 +1,23 @@
+#pragma once
+// Relaxation to static equilibrium (PHYSICS.md section 7): mean unbalanced force over mean contact
+// force below a ratio and no disk faster than a speed. Used by every quasi-static stage.
+#include <functional>
+#include <string>
+
+#include "integrate/dem_system.hpp"
+
+namespace mhslide {
+
+struct EquilibriumCriterion {
+  double ratio = 1e-4;       // mean unbalanced / mean contact force
+  double max_speed = 1e-4;   // m/s (0: not checked)
+  long max_steps = 2000000;  // budget; exceeded -> RunError (exit 1)
+  long check_interval = 500; // steps between checks
+};
+
+// Advances until the criterion holds; on_check(measures) runs at every check (histories,
+// progress). Throws RunError naming the criterion and the values reached if the budget runs out.
+StepMeasures relax_to_equilibrium(DemSystem& sys, const EquilibriumCriterion& c, const std::string& label,
+                                  const std::function<void(const StepMeasures&)>& on_check = {});
+
+}  // namespace mhslide

@@ -1,0 +1,96 @@
+// consolidate: steps 3-4 of the study (PHYSICS.md section 7). On a carve-slope state: contact
+// bonds on every touching pair, gravity ramp (500 g), relaxation. On a consolidate state: MH
+// bonds replace the bonds of zone 1 at mh_saturation, gravity ramp (1000 g), relaxation.
+#include <cstdio>
+
+#include "io/state_file.hpp"
+#include "params/common_params.hpp"
+#include "scene/consolidate.hpp"
+#include "scene/tool_runner.hpp"
+
+using namespace mhslide;
+
+int main(int argc, char** argv) {
+  ConsolidateParams p;
+  DemSettings settings;
+  double saturation_percent = 25.0;
+  std::string rate_mode = "clamped";
+  ToolSpec spec{"consolidate",
+                "consolidate: install bonds (contact bonds on a carve-slope state, MH bonds in zone 1 on a consolidate "
+                "state), ramp gravity, relax to equilibrium",
+                {"carve-slope", "consolidate"}, true};
+  auto declare = [&](ParameterSet& ps, ToolContext&) {
+    ps.real("gravity", p.target_gravity, "m/s^2", "Target gravity of the ramp (500 g = 4905, 1000 g = 9810)", 0, 2e4);
+    ps.real("ramp_time", p.ramp_time, "s", "Duration of the linear gravity ramp (model time)", 1e-6, 100);
+    ps.real("local_damping", p.local_damping, "-", "Local damping during the ramp and relaxation", 0, 0.99);
+    ps.flag("static_buoyancy", p.static_buoyancy, "Upward force V rho_h(y) g on submerged disks (PHYSICS.md 7 step 3)");
+    ps.real("fluid_density", p.fluid_density, "kg/m^3", "Sea-water density at the surface (Table 1)", 1, 1e4);
+    ps.real("bulk_modulus", p.bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, 1e12);
+    ps.real("surface_pressure", p.surface_pressure, "Pa", "Pressure at the sea surface", 0, 1e8);
+    ps.real("scale_N", p.scale_N, "-", "Centrifuge factor: prototype depth = scale_N x model depth", 1, 1e5);
+    ps.real("contact_bond_normal_strength", p.contact_bond.normal_strength, "N/m",
+            "Contact-bond tensile strength (seed: 1 kN/m; scale with d50 in coarse cases)", 0, 1e12);
+    ps.real("contact_bond_shear_strength", p.contact_bond.shear_strength, "N/m", "Contact-bond shear strength", 0, 1e12);
+    ps.real("mh_saturation", saturation_percent, "%", "MH saturation S_MH of zone 1 (MH bonds only)", 0, 100);
+    ps.real("mh_void_ratio", p.mh.width.void_ratio, "-", "e_2D in the hydrate area per bond (PHYSICS.md 2.2)", 0.01, 2);
+    ps.real("mh_coordination", p.mh.width.coordination, "-", "Coordination number Z in the hydrate area per bond", 1, 12);
+    ps.real("mh_width_exponent", p.mh.width.width_exponent, "-", "Hydrate area per bond grows as S^this (calibration)", 0.1, 10);
+    ps.real("mh_max_width_ratio", p.mh.width.max_width_ratio, "-", "Cap of B in units of min(r_i, r_j)", 0.01, 2);
+    ps.real("mh_max_gap_ratio", p.mh.max_gap_ratio, "d50", "Bond pairs whose gap is at most this", 0, 1);
+    ps.real("mh_a", p.mh.strength.a, "1/MPa", "a in xi = a sigma_w (T/T* + b) (seed Eq 2)", -1e3, 1e3);
+    ps.real("mh_b", p.mh.strength.b, "-", "b in Eq 2", -1e3, 1e3);
+    ps.real("mh_reference_temperature", p.mh.strength.reference_temperature, "K",
+            "T* in Eq 2 (the seed prints 237 K; 273.15 K by default, docs/bonds.md)", 1, 1e4);
+    ps.choice("mh_rate_mode", rate_mode, "Eq 2 as clamped (xi >= 0, rate in the tested range) or literal",
+              {"clamped", "literal"});
+    ps.real("mh_qstar_c0", p.mh.strength.qstar_c0, "MPa", "q*_max = (c0 + c1 sigma_w)[1 + c2 (273.15 - T)]", -1e3, 1e3);
+    ps.real("mh_qstar_c1", p.mh.strength.qstar_c1, "1/MPa", "c1 of q*_max", -1e3, 1e3);
+    ps.real("mh_qstar_c2", p.mh.strength.qstar_c2, "1/K", "c2 of q*_max", -1e3, 1e3);
+    ps.real("mh_qstar_floor", p.mh.strength.qstar_floor, "MPa", "Floor of q*_max", 0, 1e3);
+    ps.real("mh_compressive_factor", p.mh.envelope.compressive_factor, "-", "kappa_c: R_c = kappa_c q_max B t_z", 0, 1e6);
+    ps.real("mh_tensile_ratio", p.mh.envelope.tensile_ratio, "-", "kappa_t: R_t = kappa_t R_c", 0, 10);
+    ps.real("mh_shear_ratio", p.mh.envelope.shear_ratio, "-", "kappa_s: R_s0 = kappa_s R_c", 0, 10);
+    ps.real("mh_stiffness_exponent", p.mh.stiffness_exponent, "-", "m_b in K_n^b = K_n (B/B_ref)^m_b", -10, 10);
+    ps.real("seabed_temperature", p.mh.temperature.seabed_temperature, "K", "T_0 in Eq 10 (4 degC)", 200, 400);
+    ps.real("geothermal_gradient", p.mh.temperature.gradient, "K/m", "d_t in Eq 10 (36 degC/km), prototype depth", 0, 1);
+    ps.real("equilibrium_ratio", p.equilibrium.ratio, "-", "Equilibrium: mean unbalanced / mean contact force below this", 1e-9, 1);
+    ps.real("equilibrium_max_speed", p.equilibrium.max_speed, "m/s", "Equilibrium: largest disk speed below this", 1e-9, 10);
+    ps.integer("max_steps", p.equilibrium.max_steps, "-", "Step budget of the relaxation (exceeded: exit 1)", 1);
+    ps.integer("history_interval", p.history_interval, "steps", "Steps between rows of /history", 1);
+    declare_contact_law(ps, settings.jiang);
+    declare_integration(ps, settings);
+  };
+  auto body = [&](ToolContext& ctx) {
+    DemSystem sys;
+    settings.threads = static_cast<int>(ctx.threads);
+    sys.settings = settings;
+    StateFile in = read_state(ctx.in_path, sys, {"carve-slope", "consolidate"});
+    const SlopeGeometry g = read_slope(ctx.in_path);
+    sys.time = 0.0;
+    p.install_mh = in.header.stage == "consolidate";
+    p.mh.saturation = saturation_percent / 100.0;
+    p.mh.strength.rate_mode = rate_mode == "literal" ? MhRateMode::literal : MhRateMode::clamped;
+    sys.initialize();
+    ConsolidateReport rep = run_consolidate(sys, g, p);
+    std::fprintf(stderr,
+                 "consolidate: gravity %.4g m/s^2 reached in %ld steps; crest settlement %.4g m, mean %.4g m; face %.1f deg\n"
+                 "  bonds after: contact %zu (ground) + %zu (zone 1), MH %zu (zone 1); broken during the stage: %zu "
+                 "contact, %zu MH\n",
+                 p.target_gravity, rep.steps, rep.crest_settlement, rep.mean_settlement, rep.face_angle,
+                 rep.after.contact_bonds[0], rep.after.contact_bonds[1], rep.after.mh_bonds[1], rep.breaks_contact,
+                 rep.breaks_mh);
+    if (p.install_mh) {
+      const double installed = static_cast<double>(rep.installed.installed + rep.installed.replaced);
+      std::fprintf(stderr, "  MH bonds surviving at S_MH = %.0f %%: %zu of %.0f (%.2f %%)\n", saturation_percent,
+                   rep.after.mh_bonds[1], installed, installed > 0 ? 100.0 * rep.after.mh_bonds[1] / installed : 0.0);
+    }
+    StateHeader h{"consolidate", sys.time, p.target_gravity, p.scale_N};
+    auto prov = in.provenance;
+    prov.push_back(ctx.provenance("ok"));
+    write_state(ctx.out_path, sys, h, prov, [&](hid_t f) {
+      write_slope(f, g);
+      write_consolidate_report(f, rep);
+    });
+  };
+  return run_tool(argc, argv, spec, declare, body);
+}
