@@ -116,9 +116,15 @@ void DemSystem::set_pending_contacts(std::vector<ContactRecord> records) { pendi
 void DemSystem::evaluate_forces_frozen_history() {
   auto saved = contacts.history;
   auto saved_w = contacts.wall_history;
+  // The bond store is contact history too: a frozen evaluation must neither advance a bond's
+  // springs nor break (and log) it, or the restored history would point at a broken bond.
+  auto saved_bonds = bonds;
+  const std::size_t saved_breaks = breaks.size();
   compute_forces_dispatch();
   contacts.history.swap(saved);
   contacts.wall_history.swap(saved_w);
+  bonds.swap(saved_bonds);
+  breaks.resize(saved_breaks);
 }
 
 bool DemSystem::needs_rebuild() const {

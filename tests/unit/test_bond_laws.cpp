@@ -1,9 +1,10 @@
 // Unit tests of the bond laws of lib/contact/ (PHYSICS.md sections 2 and 3): the MH bond width
 // from saturation (2.2), the MH strength of Eq 1-2 in both rate modes (2.3), the temperature of
 // Eq 10, the strength mapping and envelope (2.4), the contact bond (3) and the hand-over of a
-// broken bond to the unbonded law (2.5). No integrator is involved. Every expected number is
-// worked out by hand in the comments beside it (from the formulas of PHYSICS.md, not from the
-// code), so most tolerances are floating-point round-off or the rounding of a hand value.
+// broken bond to the unbonded law (2.5); last, one engine contract: a frozen-history force
+// evaluation leaves the bonds alone. Apart from that case no integrator is involved. Every
+// expected number is worked out by hand in the comments beside it (from the formulas of
+// PHYSICS.md, not from the code), so most tolerances are round-off or a hand value's rounding.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -16,6 +17,8 @@
 #include "contact/contact_state.hpp"
 #include "contact/mh_bond.hpp"
 #include "contact/unbonded_jiang.hpp"
+#include "integrate/dem_system.hpp"
+#include "scene/bonding.hpp"
 
 using namespace mhslide;
 using Catch::Detail::Approx;
@@ -523,4 +526,39 @@ TEST_CASE("bonded_jiang hand-over: tension break zeroes forces, compressive brea
     CHECK(f.broken == kBreakShear);
     CHECK(f.shear == Approx(500.0).epsilon(1e-12));
   }
+}
+
+// ---- Bonds in the engine's frozen-history force evaluation --------------------------------------
+TEST_CASE("evaluate_forces_frozen_history leaves the bonds and the break log as they were", "[unit]") {
+  // initialize() calls it when a state file gives no forces (the /contacts path): it must not
+  // advance any contact history, and the bond store is contact history. Two bonded d50 disks with a
+  // tangential relative velocity (a shear increment each evaluation) and then stretched past the
+  // tensile strength (a break on evaluation).
+  DemSystem sys;
+  sys.settings.threads = 1;
+  sys.gravity = {0.0, 0.0};
+  sys.particles.add(1, -3.8e-3, 0.0, 3.8e-3, 2600.0, 0.0, -0.05);
+  sys.particles.add(2, 3.8e-3, 0.0, 3.8e-3, 2600.0, 0.0, 0.05);
+  sys.initialize();
+  REQUIRE(install_contact_bonds(sys, ContactBondParams{}, [](uint32_t, uint32_t) { return true; }).installed == 1);
+  const BondState before = sys.bonds[0];
+  sys.evaluate_forces_frozen_history();
+  sys.evaluate_forces_frozen_history();
+  // Without freezing, each evaluation adds K_s * 0.1 m/s * dt = 4e8 * 0.1 * 1.98e-6 = 79 N/m to the shear spring.
+  CHECK(sys.bonds[0].shear_force == before.shear_force);
+  CHECK(sys.bonds[0].kind == kContactBond);
+  // Stretch the pair 1 % past the strength (gap 1.01 * 1000/K_n) and evaluate frozen: no break may
+  // be logged or applied, the bond stays intact and referenced; the next real step breaks it once.
+  const double gap = 1.01 * 1000.0 / 6e8;
+  for (std::size_t i = 0; i < sys.particles.size(); ++i) {
+    sys.particles.x[i] = (sys.particles.id[i] == 1 ? -1.0 : 1.0) * (3.8e-3 + 0.5 * gap);
+    sys.particles.vy[i] = 0.0;
+  }
+  sys.evaluate_forces_frozen_history();
+  CHECK(sys.breaks.empty());
+  CHECK(sys.bonds[0].kind == kContactBond);
+  sys.advance(1);
+  REQUIRE(sys.breaks.size() == 1);
+  CHECK(sys.breaks[0].mode == kBreakTension);
+  CHECK(sys.bonds[0].kind == kUnbonded);
 }
