@@ -43,7 +43,7 @@ if(MHSLIDE_OPENMP)
   target_link_libraries(mhslide PUBLIC OpenMP::OpenMP_CXX)
 endif()
 
-foreach(tool deposit carve-slope consolidate dem-bench)
+foreach(tool deposit carve-slope consolidate shake-couple dem-bench)
   string(REPLACE "-" "_" src ${tool})
   add_executable(${tool} tools/${src}.cpp)
   target_link_libraries(${tool} PRIVATE mhslide)

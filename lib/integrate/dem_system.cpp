@@ -224,6 +224,13 @@ void DemSystem::rebuild_neighbors() {
     std::vector<uint32_t> new_index(n);
     for (uint32_t k = 0; k < n; ++k) new_index[order[k]] = k;
     p.permute(order);
+    if (external.fx.size() == n) {  // the coupling's per-disk forces follow their disks
+      for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy}) {
+        std::vector<double> t(n);
+        for (uint32_t k = 0; k < n; ++k) t[k] = (*v)[order[k]];
+        v->swap(t);
+      }
+    }
     for (auto& r : old) {
       r.i = new_index[r.i];
       if (!r.is_wall) r.j = new_index[r.j];
@@ -338,6 +345,14 @@ std::size_t DemSystem::remove_particles(const std::vector<uint8_t>& keep) {
     if (!r.is_wall) r.j = static_cast<uint32_t>(new_index[r.j]);
     kept.push_back(r);
   }
+  if (external.fx.size() == keep.size()) {
+    for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy}) {
+      std::size_t w = 0;
+      for (std::size_t k = 0; k < keep.size(); ++k)
+        if (keep[k]) (*v)[w++] = (*v)[k];
+      v->resize(w);
+    }
+  }
   const std::size_t gone = p.compact(keep);
   contacts.clear();
   pending_records_ = std::move(kept);
@@ -376,8 +391,10 @@ void DemSystem::compute_forces(const Law& law) {
   ContactHistory* __restrict hist = c.history.data();
   double force_sum = 0;
   std::size_t touching = 0;
+  const bool stress = settings.accumulate_stress;
+  double sxx = 0, sxy = 0, syx = 0, syy = 0;
 
-#pragma omp parallel num_threads(nthreads) reduction(+ : force_sum, touching)
+#pragma omp parallel num_threads(nthreads) reduction(+ : force_sum, touching, sxx, sxy, syx, syy)
   {
     const int tid = omp_thread_id();
     const int nt = omp_threads_now();
@@ -426,6 +443,7 @@ void DemSystem::compute_forces(const Law& law) {
         fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
         if (j < i1) { FX[j] += Fx; FY[j] += Fy; TQ[j] += tqj; }
         else ghosts.push_back({j, Fx, Fy, tqj});
+        if (stress) { sxx += dx * Fx; sxy += dx * Fy; syx += dy * Fx; syy += dy * Fy; }
         force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
       }
@@ -453,10 +471,15 @@ void DemSystem::compute_forces(const Law& law) {
         k.rotation_rate = romi;
         k.effective_mass = mi;
         k.common_radius = ri;
-        const ContactForces f = law(k, h);
+        ContactForces f = law(k, h);
+        if (wall.frictionless) {  // normal force only
+          f.shear = f.moment = 0.0;
+          h.shear_force = h.rolling_moment = 0.0;
+        }
         const double Fx = f.normal * nx + f.shear * tx, Fy = f.normal * ny + f.shear * ty;
         fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
         wreact[w].x += Fx; wreact[w].y += Fy;
+        if (stress) { sxx += dx * Fx; sxy += dx * Fy; syx += dy * Fx; syy += dy * Fy; }
         force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
       }
@@ -473,6 +496,9 @@ void DemSystem::compute_forces(const Law& law) {
   }
   contact_force_sum_ = force_sum;
   touching_ = touching;
+  if (stress) {
+    contact_stress_sum[0] = sxx; contact_stress_sum[1] = sxy; contact_stress_sum[2] = syx; contact_stress_sum[3] = syy;
+  }
   for (int t = 0; t < nthreads; ++t)
     for (auto b : breaks_thread_[t]) {
       b.id_i = p.id[b.id_i];  // the kernel stored indices
@@ -520,14 +546,28 @@ void DemSystem::first_half_kick_and_drift() {
   const StaticBuoyancy buoy = buoyancy;
   const double gmag = std::sqrt(gx * gx + gy * gy);
   const double* __restrict RHO = p.density.data();
+  const bool ext = external.enabled && external.fx.size() == n;
+  const double* EFX = ext ? external.fx.data() : nullptr;
+  const double* EFY = ext ? external.fy.data() : nullptr;
+  const double* EDR = ext ? external.drag_rate.data() : nullptr;
+  const double* EUX = ext ? external.ux.data() : nullptr;
+  const double* EUY = ext ? external.uy.data() : nullptr;
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxd2)
   for (uint32_t i = 0; i < n; ++i) {
     // Gravity less the static buoyancy (if on): the body force per unit mass.
     const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
-    const double ax = locally_damped(FX[i] + MS[i] * gx * bf, VX[i], alpha) * IM[i];
-    const double ay = locally_damped(FY[i] + MS[i] * gy * bf, VY[i], alpha) * IM[i];
+    const double ex = ext ? EFX[i] : 0.0, ey = ext ? EFY[i] : 0.0;
+    const double ax = locally_damped(FX[i] + MS[i] * gx * bf + ex, VX[i], alpha) * IM[i];
+    const double ay = locally_damped(FY[i] + MS[i] * gy * bf + ey, VY[i], alpha) * IM[i];
     const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
-    VX[i] += h * ax; VY[i] += h * ay; OM[i] += h * aw;
+    if (ext && EDR[i] > 0.0) {  // implicit linear drag toward the fluid velocity
+      const double k = EDR[i], inv = 1.0 / (1.0 + h * k);
+      VX[i] = (VX[i] + h * (ax + k * EUX[i])) * inv;
+      VY[i] = (VY[i] + h * (ay + k * EUY[i])) * inv;
+    } else {
+      VX[i] += h * ax; VY[i] += h * ay;
+    }
+    OM[i] += h * aw;
     X[i] += dt * VX[i]; Y[i] += dt * VY[i]; AN[i] += dt * OM[i];
     if (predicted) { PX[i] = VX[i] + h * ax; PY[i] = VY[i] + h * ay; PO[i] = OM[i] + h * aw; }
     const double ddx = X[i] - RX[i], ddy = Y[i] - RY[i];
@@ -560,12 +600,24 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   const double gmag = std::sqrt(gx * gx + gy * gy);
   const double* __restrict RHO = p.density.data();
   const double* __restrict Y = p.y.data();
+  const bool ext = external.enabled && external.fx.size() == n;
+  const double* EFX = ext ? external.fx.data() : nullptr;
+  const double* EFY = ext ? external.fy.data() : nullptr;
+  const double* EDR = ext ? external.drag_rate.data() : nullptr;
+  const double* EUX = ext ? external.ux.data() : nullptr;
+  const double* EUY = ext ? external.uy.data() : nullptr;
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
   for (uint32_t i = 0; i < n; ++i) {
     const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
-    const double Fx = FX[i] + MS[i] * gx * bf, Fy = FY[i] + MS[i] * gy * bf;
-    VX[i] += h * locally_damped(Fx, VX[i], alpha) * IM[i];
-    VY[i] += h * locally_damped(Fy, VY[i], alpha) * IM[i];
+    const double Fx = FX[i] + MS[i] * gx * bf + (ext ? EFX[i] : 0.0), Fy = FY[i] + MS[i] * gy * bf + (ext ? EFY[i] : 0.0);
+    const double ax = locally_damped(Fx, VX[i], alpha) * IM[i], ay = locally_damped(Fy, VY[i], alpha) * IM[i];
+    if (ext && EDR[i] > 0.0) {
+      const double k = EDR[i], inv = 1.0 / (1.0 + h * k);
+      VX[i] = (VX[i] + h * (ax + k * EUX[i])) * inv;
+      VY[i] = (VY[i] + h * (ay + k * EUY[i])) * inv;
+    } else {
+      VX[i] += h * ax; VY[i] += h * ay;
+    }
     OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
     const double v2 = VX[i] * VX[i] + VY[i] * VY[i];
     if (!(v2 == v2)) bad++;

@@ -35,6 +35,9 @@ struct DemSettings {
   double max_speed = 1e3;          // m/s: above it the run stops (RunError)
   bool sort_particles = true;      // reorder by cell at rebuilds (cache locality)
   int threads = 0;                 // 0 = OpenMP default
+  // Accumulate the Love-Weber sum of branch vector x contact force at every force evaluation
+  // (DemSystem::contact_stress_sum); off unless a stage measures stress.
+  bool accumulate_stress = false;
   // Particles whose centre leaves this rectangle are removed, counted and logged.
   bool use_domain = false;
   double domain_x0 = 0, domain_x1 = 0, domain_y0 = 0, domain_y1 = 0;
@@ -51,6 +54,20 @@ struct StaticBuoyancy {
   double density_at(double y, double g) const {
     if (y >= sea_level) return 0.0;
     return 1.0 / (1.0 / surface_density - g * (sea_level - y) / bulk_modulus);
+  }
+};
+
+// Forces from outside the contact model, per disk (the fluid coupling): an explicit force held
+// between updates, and a linear drag a = drag_rate (u - v) toward a velocity u, integrated
+// implicitly in both half kicks so that any drag_rate * dt is stable (small particles,
+// density ratio near 1).
+struct ExternalForces {
+  bool enabled = false;
+  std::vector<double> fx, fy;          // N/m
+  std::vector<double> drag_rate;       // 1/s
+  std::vector<double> ux, uy;          // m/s
+  void resize(std::size_t n) {
+    fx.assign(n, 0.0); fy.assign(n, 0.0); drag_rate.assign(n, 0.0); ux.assign(n, 0.0); uy.assign(n, 0.0);
   }
 };
 
@@ -85,8 +102,13 @@ class DemSystem {
   uint64_t step_count = 0;
   uint64_t removed_particles = 0;
   StaticBuoyancy buoyancy;
+  ExternalForces external;  // sized and filled by the coupling; indexed like the particles
   std::vector<BondState> bonds;     // indexed by ContactHistory::bond
   std::vector<BondBreak> breaks;    // every break since the stage started
+  // Love-Weber sum over contacts of l (x) f, compression positive (xx, xy, yx, yy), N m per metre:
+  // disk pairs with l = x_j - x_i and f the force on j, wall contacts with l from the disk centre to
+  // the contact point and f the force on the wall. Divided by an area it is the mean stress (Pa).
+  double contact_stress_sum[4] = {0, 0, 0, 0};
   // Set by a state reader that restored the neighbour lists (with history and reference
   // positions) and the forces of the last evaluation verbatim: initialize() then keeps them, so
   // a resumed run continues bit for bit.

@@ -226,10 +226,11 @@ void write_breaks(hid_t file, const std::vector<BondBreak>& breaks) {
 
 void write_walls(hid_t file, const std::vector<Wall>& walls) {
   std::vector<std::string> names;
-  std::vector<uint8_t> active;
+  std::vector<uint8_t> active, frictionless;
   for (const auto& w : walls) {
     names.push_back(w.name);
     active.push_back(w.active ? 1 : 0);
+    frictionless.push_back(w.frictionless ? 1 : 0);
   }
   h5::write_strings(file, "/walls/name", names);
   h5::write_2d(file, "/walls/a", wall_vectors(walls, &Wall::a), 2);
@@ -238,6 +239,7 @@ void write_walls(hid_t file, const std::vector<Wall>& walls) {
   h5::write_2d(file, "/walls/reaction", wall_vectors(walls, &Wall::reaction), 2);
   h5::write_2d(file, "/walls/displacement_since_build", wall_vectors(walls, &Wall::displacement_since_build), 2);
   h5::write_1d(file, "/walls/active", active);
+  h5::write_1d(file, "/walls/frictionless", frictionless);
 }
 
 // True if the neighbour lists belong to the current particles (built and not invalidated by
@@ -521,6 +523,9 @@ std::vector<Wall> read_walls(hid_t f, const std::string& path) {
   }
   const std::vector<uint8_t> active =
       h5::exists(f, "/walls/active") ? read_column<uint8_t>(f, path, "/walls/active", w) : std::vector<uint8_t>(w, 1);
+  const std::vector<uint8_t> frictionless = h5::exists(f, "/walls/frictionless")
+                                                ? read_column<uint8_t>(f, path, "/walls/frictionless", w)
+                                                : std::vector<uint8_t>(w, 0);
   for (std::size_t k = 0; k < w; ++k) {
     Wall wall;
     wall.name = names[k].empty() ? "wall" + std::to_string(k) : names[k];
@@ -528,6 +533,7 @@ std::vector<Wall> read_walls(hid_t f, const std::string& path) {
     wall.b = {b(k, 0), b(k, 1)};
     wall.velocity = {velocity(k, 0), velocity(k, 1)};
     wall.active = active[k] != 0;
+    wall.frictionless = frictionless[k] != 0;
     wall.reaction = {reaction(k, 0), reaction(k, 1)};
     wall.displacement_since_build = {displacement(k, 0), displacement(k, 1)};
     walls.push_back(wall);

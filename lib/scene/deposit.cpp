@@ -113,7 +113,7 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
   const double pour_top = p.deposit_height * 1.6 + 10 * r_max;
   sys.walls = make_box_walls(x0, x1, 0.0, pour_top, false);
   const std::size_t piston = sys.walls.size();
-  sys.walls.push_back({"piston", {x0, pour_top}, {x1, pour_top}, {}, false, {}, {}});
+  sys.walls.push_back({"piston", {x0, pour_top}, {x1, pour_top}, {}, false, false, {}, {}});
   sys.gravity = {0.0, -p.gravity};
   sys.settings.local_damping = p.local_damping;
   const double final_friction = sys.settings.jiang.friction;

@@ -14,6 +14,7 @@ struct Wall {
   Vec2 a, b;          // end points, m
   Vec2 velocity;      // m/s (translation)
   bool active = true; // inactive walls are skipped by contact detection
+  bool frictionless = false;  // carries normal force only (biaxial platens): no shear, no rolling moment
   // Reaction accumulated over the last force evaluation: force exerted BY the disks ON the wall.
   Vec2 reaction;      // N/m
   Vec2 displacement_since_build;  // for the neighbour-list skin criterion, m

@@ -1,0 +1,136 @@
+#include "coupling/coupling.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "coupling/porosity_mapping.hpp"
+#include "core/constants.hpp"
+
+namespace mhslide {
+
+void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
+  FluidState& s = fluid.state;
+  const auto& p = sys.particles;
+  const std::size_t nc = s.p.size();
+  std::vector<double> solid(nc, 0.0);
+  const long n = std::clamp(params.subsample, 1L, 64L);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = p.radius[i];
+    // n x n points over the bounding square; the disk's area is split over the points inside it.
+    long inside = 0;
+    long cells[64 * 64];
+    for (long a = 0; a < n; ++a)
+      for (long b = 0; b < n; ++b) {
+        const double ox = -r + (a + 0.5) * 2 * r / n, oy = -r + (b + 0.5) * 2 * r / n;
+        if (ox * ox + oy * oy > r * r) continue;
+        cells[inside++] = fluid.cell_index_at(p.x[i] + ox, p.y[i] + oy);
+      }
+    if (inside == 0) { inside = 1; cells[0] = fluid.cell_index_at(p.x[i], p.y[i]); }
+    const double share = kPi * r * r / static_cast<double>(inside);
+    for (long k = 0; k < inside; ++k)
+      if (cells[k] >= 0) solid[cells[k]] += share;
+  }
+  const double cell_area = s.dx * s.dy;
+  s.eps_old = s.eps;
+  report.min_porosity = 1.0;
+  report.max_porosity = 0.0;
+  for (std::size_t c = 0; c < nc; ++c) {
+    const double eps2 = std::max(0.0, 1.0 - solid[c] / cell_area);
+    double eps3 = porosity_3d_from_2d(eps2);
+    if (eps3 < fluid.params.porosity_floor) {  // a named floor, counted
+      eps3 = fluid.params.porosity_floor;
+      ++report.porosity_floor_hits;
+      ++s.porosity_floor_hits;
+    }
+    s.eps[c] = eps3;
+    report.min_porosity = std::min(report.min_porosity, eps3);
+    report.max_porosity = std::max(report.max_porosity, eps3);
+  }
+  // Cell drag coefficient beta = (1 - eps) sum k_i V_i / sum V_i and the k V-weighted particle velocity.
+  std::vector<double> sum_v(nc, 0.0), sum_kv(nc, 0.0), sum_kvx(nc, 0.0), sum_kvy(nc, 0.0);
+  const bool have_k = sys.external.drag_rate.size() == p.size();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const long c = fluid.cell_index_at(p.x[i], p.y[i]);
+    if (c < 0) continue;
+    const double d = 2 * p.radius[i], vs = kPi * d * d * d / 6.0;
+    // drag_rate = k / rho_s (sphere-to-disk mapping) or k V_s / m_disk (conservative): recover k.
+    double k = 0.0;
+    if (have_k && params.drag) {
+      const double rate = sys.external.drag_rate[i];
+      k = params.mapping == ForceMapping::sphere_to_disk ? rate * p.density[i]
+                                                         : rate * disk_mass(p.radius[i], p.density[i]) / vs;
+    }
+    sum_v[c] += vs;
+    sum_kv[c] += k * vs;
+    sum_kvx[c] += k * vs * p.vx[i];
+    sum_kvy[c] += k * vs * p.vy[i];
+  }
+  for (std::size_t c = 0; c < nc; ++c) {
+    s.beta[c] = sum_v[c] > 0 ? (1.0 - s.eps[c]) * sum_kv[c] / sum_v[c] : 0.0;
+    s.vbar_x[c] = sum_kv[c] > 0 ? sum_kvx[c] / sum_kv[c] : 0.0;
+    s.vbar_y[c] = sum_kv[c] > 0 ? sum_kvy[c] / sum_kv[c] : 0.0;
+  }
+}
+
+void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
+  auto& p = sys.particles;
+  FluidState& s = fluid.state;
+  const std::size_t n = p.size();
+  if (sys.external.fx.size() != n) sys.external.resize(n);
+  sys.external.enabled = true;
+  const FluidProperties& fp = fluid.params.properties;
+  const double g = s.gravity;
+  std::vector<double> mag_x(s.p.size(), 0.0), mag_y(s.p.size(), 0.0), sum_v(s.p.size(), 0.0);
+  double max_ratio = 0.0;
+  std::size_t above = 0, counted = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = p.x[i], y = p.y[i], r = p.radius[i], d = 2 * r;
+    const long c = fluid.cell_index_at(x, y);
+    if (c < 0) {  // outside the grid: no fluid forces
+      sys.external.fx[i] = sys.external.fy[i] = sys.external.drag_rate[i] = 0.0;
+      continue;
+    }
+    const double eps = s.eps[c];
+    const double vs = kPi * d * d * d / 6.0, m_sphere = p.density[i] * vs, m_disk = disk_mass(r, p.density[i]);
+    const double scale = params.mapping == ForceMapping::sphere_to_disk ? m_disk / m_sphere : 1.0;  // 3/(2d) per m
+    double ux, uy;
+    fluid.velocity_at(x, y, ux, uy);
+    const double wx = ux - p.vx[i], wy = uy - p.vy[i], w = std::hypot(wx, wy);
+    // Drag: F = k V_s (u - v) on the sphere, as a rate on the disk's velocity.
+    const double k = params.drag ? drag_force_coefficient(params.drag_law, fp, eps, d, w) : 0.0;
+    sys.external.drag_rate[i] = k * vs * scale / m_disk;
+    sys.external.ux[i] = ux;
+    sys.external.uy[i] = uy;
+    double fx = 0.0, fy = 0.0;
+    if (params.pressure_gradient) {  // -V_s grad p with p = p_h + p' (buoyancy included)
+      double gx, gy;
+      fluid.excess_pressure_gradient_at(x, y, gx, gy);
+      gy += -fluid.hydrostatic_density(y) * g;
+      fx -= vs * scale * gx;
+      fy -= vs * scale * gy;
+    }
+    if (params.magnus) {
+      const Vec2 fm = magnus_force(params.magnus_params, s.rho[c], fp.viscosity, d, {-wx, -wy}, p.omega[i]);
+      fx += fm.x * scale;
+      fy += fm.y * scale;
+      mag_x[c] += fm.x;  // sphere force: the fluid's reaction
+      mag_y[c] += fm.y;
+      const double ratio = norm(fm) / (m_sphere * g);  // F_M/W with W = m_sphere N g (PHYSICS.md 6)
+      max_ratio = std::max(max_ratio, ratio);
+      above += ratio > 0.05;
+      ++counted;
+    }
+    sum_v[c] += vs;
+    sys.external.fx[i] = fx;
+    sys.external.fy[i] = fy;
+  }
+  // Model A reaction of the explicit forces: f = (1 - eps) sum F_i / sum V_i (the drag part is in beta).
+  for (std::size_t c = 0; c < s.p.size(); ++c) {
+    s.fx_extra[c] = sum_v[c] > 0 ? (1.0 - s.eps[c]) * mag_x[c] / sum_v[c] : 0.0;
+    s.fy_extra[c] = sum_v[c] > 0 ? (1.0 - s.eps[c]) * mag_y[c] / sum_v[c] : 0.0;
+  }
+  report.magnus_max_ratio = max_ratio;
+  report.magnus_fraction_above_005 = counted ? static_cast<double>(above) / counted : 0.0;
+}
+
+}  // namespace mhslide

@@ -1,0 +1,56 @@
+#pragma once
+// Small figure machinery shared by the stages that draw (calibrate-biaxial, postprocess): CSV
+// tables, gnuplot scripts that read them, and rendering to PNG by gnuplot when it is on the PATH
+// (ARCHITECTURE.md: "figures (PNG, with the gnuplot scripts kept beside them), CSV tables").
+// Everything a figure needs stays in one folder: the .csv, the .gp that reads it by its base name
+// and the .png it makes, so a user can edit a script and rerun `gnuplot name.gp` in that folder.
+#include <string>
+#include <vector>
+
+namespace mhslide::figures {
+
+// A table of named columns (equal lengths are not required: shorter columns leave empty cells).
+struct Table {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> columns;
+  void add(const std::string& name, std::vector<double> values) {
+    names.push_back(name);
+    columns.push_back(std::move(values));
+  }
+};
+
+// Writes the table as CSV with a header line (full precision, '.' decimal point). Non-finite
+// values are written as "nan" (gnuplot skips them). Throws InputError if the file cannot be written.
+void write_csv(const std::string& path, const Table& t);
+
+// One curve of a plot: columns x and y (1-based, gnuplot's numbering) of a CSV beside the script.
+struct Series {
+  std::string csv;         // file name (relative to the script's folder)
+  int x = 1, y = 2;
+  std::string title;       // legend entry
+  std::string style = "lines";  // gnuplot "with" clause: lines, linespoints, points, ...
+  bool right_axis = false;      // plot against y2
+};
+
+struct Plot {
+  std::string png;         // output file name (relative to the script's folder)
+  std::string title, xlabel, ylabel, y2label;
+  std::vector<Series> series;
+  int width = 900, height = 640;  // pixels
+  std::vector<std::string> extra; // further gnuplot commands placed before `plot`
+};
+
+// The gnuplot script text of a plot (pngcairo terminal, CSV with a header line).
+std::string gnuplot_script(const Plot& p);
+// Writes the script to path.
+void write_gnuplot_script(const std::string& path, const Plot& p);
+// True if `gnuplot` runs (looked up on the PATH once).
+bool gnuplot_available();
+// Runs `gnuplot <script>` inside the script's folder; returns true if it succeeded (output and
+// errors go to <script>.log beside it). Returns false without running when gnuplot is missing.
+bool run_gnuplot(const std::string& script_path);
+
+// The conventional figures folder of an output file: <out without .h5>-figures.
+std::string figures_folder_for(const std::string& out_path);
+
+}  // namespace mhslide::figures

@@ -1,0 +1,124 @@
+// shake-couple: the coupled time loop (ARCHITECTURE.md). Runs any valid state for --duration
+// prototype seconds with the fluid on or off and each fluid force switchable, writing /history,
+// /frames and the final state. (Base shaking and the study's monitoring: the shaking issue.)
+#include <cstdio>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "core/progress.hpp"
+#include "io/hdf5.hpp"
+#include "io/state_file.hpp"
+#include "params/common_params.hpp"
+#include "scene/coupled_run.hpp"
+#include "scene/slope.hpp"
+#include "scene/tool_runner.hpp"
+
+using namespace mhslide;
+
+namespace {
+std::vector<double> parse_times(const std::string& text) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.find_first_not_of(" \t") == std::string::npos) continue;
+    std::size_t used = 0;
+    double v = 0;
+    try { v = std::stod(item, &used); } catch (...) { used = 0; }
+    if (used == 0 || v < 0) throw InputError("frame_times: '" + item + "' is not a non-negative time in prototype seconds");
+    out.push_back(v);
+  }
+  return out;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CoupledRunParams p;
+  DemSettings settings;
+  std::string fluid_switch = "on", drag_law = "ergun-wen-yu", mapping = "sphere-to-disk", frames = "5,12,15,50,500,2000";
+  double sea_level = -1.0;
+  ToolSpec spec{"shake-couple",
+                "shake-couple: the coupled DEM-fluid time loop on any state (fluid on or off, each force switchable)",
+                {"deposit", "carve-slope", "consolidate", "shake-couple"}, true};
+  auto declare = [&](ParameterSet& ps, ToolContext&) {
+    ps.real("duration", p.duration, "s (prototype)", "Time to run; model seconds = duration / scale_N", 0, 1e7);
+    ps.choice("fluid", fluid_switch, "Pore fluid on or off (off: static buoyancy stays on)", {"on", "off"});
+    ps.flag("drag", p.coupling.drag, "Fluid drag on the disks (and its reaction)");
+    ps.choice("drag_law", drag_law, "Drag law (PHYSICS.md 6)", {"ergun-wen-yu", "di-felice"});
+    ps.flag("pressure_gradient", p.coupling.pressure_gradient, "Pressure-gradient force -V grad p (includes buoyancy)");
+    ps.flag("magnus", p.coupling.magnus, "Magnus lift, C_M = 0.26 Gamma^0.45 (seed Eq 8-9)");
+    ps.flag("magnus_low_re", p.coupling.magnus_params.low_re_branch, "Magnus C_M = 2 Gamma below Re = 1");
+    ps.choice("force_mapping", mapping, "2D/3D force mapping (PHYSICS.md 6)", {"sphere-to-disk", "conservative"});
+    ps.integer("porosity_subsample", p.coupling.subsample, "-", "n x n points per disk for the porosity", 1, 64);
+    ps.real("fluid_x0", p.fluid_params.x0, "m", "Left edge of the fluid domain (model)", -1e4, 1e4);
+    ps.real("fluid_y0", p.fluid_params.y0, "m", "Bottom of the fluid domain (model)", -1e4, 1e4);
+    ps.real("fluid_width", p.fluid_params.width, "m", "Width of the fluid domain (the study: 7 m)", 1e-6, 1e4);
+    ps.real("fluid_height", p.fluid_params.height, "m", "Height of the fluid domain; its top is the sea surface (3.2 m)", 1e-6, 1e4);
+    ps.integer("fluid_nx", p.fluid_params.nx, "-", "Fluid cells across (the study: 269)", 2, 100000);
+    ps.integer("fluid_ny", p.fluid_params.ny, "-", "Fluid cells up (the study: 123)", 2, 100000);
+    ps.real("fluid_density", p.fluid_params.properties.density, "kg/m^3", "Fluid density at 1 atm (Table 1)", 1, 1e5);
+    ps.real("fluid_viscosity", p.fluid_params.properties.viscosity, "Pa s", "Dynamic viscosity (Table 1)", 1e-9, 1e6);
+    ps.real("bulk_modulus", p.fluid_params.bulk_modulus, "Pa", "Fluid bulk modulus K_f", 1e5, 1e13);
+    ps.real("surface_pressure", p.fluid_params.surface_pressure, "Pa", "Pressure at the top of the fluid domain", 0, 1e9);
+    ps.real("porosity_floor", p.fluid_params.porosity_floor, "-", "Floor of the 3D porosity (hits counted)", 0.01, 0.99);
+    ps.integer("coupling_interval", p.coupling_interval, "steps", "DEM steps per fluid step (0: from max_fluid_step)", 0, 100000);
+    ps.real("max_fluid_step", p.max_fluid_step, "s", "Largest fluid step (model; 1/(20 f_m) while shaking)", 1e-12, 1);
+    ps.flag("static_buoyancy", p.static_buoyancy, "With the fluid off: upward V rho_h(y) g on submerged disks");
+    ps.real("sea_level", sea_level, "m", "Sea surface above the box base (-1: from the input's /slope, else the fluid top)", -1, 1e4);
+    ps.text("frame_times", frames, "Frame times, prototype s from the stage start (comma list)");
+    ps.real("history_interval", p.history_interval, "s", "Model time between /history rows", 1e-12, 1e3);
+    declare_contact_law(ps, settings.jiang);
+    declare_integration(ps, settings);
+  };
+  auto body = [&](ToolContext& ctx) {
+    p.frame_times = parse_times(frames);
+    p.fluid = fluid_switch == "on";
+    p.coupling.drag_law = drag_law == "di-felice" ? DragLaw::di_felice : DragLaw::ergun_wen_yu;
+    p.coupling.mapping = mapping == "conservative" ? ForceMapping::conservative : ForceMapping::sphere_to_disk;
+    DemSystem sys;
+    settings.threads = static_cast<int>(ctx.threads);
+    sys.settings = settings;
+    StateFile in = read_state(ctx.in_path, sys, {"deposit", "carve-slope", "consolidate", "shake-couple"});
+    if (in.header.stage != "shake-couple") sys.time = 0.0;
+    p.scale_N = in.header.scale_N;
+    bool have_slope = false;
+    SlopeGeometry slope;
+    {
+      auto f = h5::open_file(ctx.in_path);
+      have_slope = h5::exists(f, "/slope/profile");
+    }
+    if (have_slope) slope = read_slope(ctx.in_path);
+    p.sea_level = sea_level >= 0 ? sea_level : (have_slope ? slope.params.sea_level : p.fluid_params.y0 + p.fluid_params.height);
+    sys.initialize();
+    Fluid fluid;
+    Coupling coupling;
+    coupling.params = p.coupling;
+    if (p.fluid) {
+      fluid.initialize(p.fluid_params, norm(sys.gravity));
+      if (in.header.stage == "shake-couple" && read_fluid_state(ctx.in_path, fluid))
+        log_info("shake-couple: the fluid continues from the input's /fluid");
+    }
+    CoupledRunReport rep = run_coupled(sys, p.fluid ? &fluid : nullptr, p.fluid ? &coupling : nullptr, p);
+    std::fprintf(stderr, "shake-couple: %ld DEM steps, %ld fluid steps (n_c = %ld); wall time %.1f s, of which fluid %.1f s (%.1f %%)\n",
+                 rep.steps, rep.fluid_steps, rep.coupling_interval, rep.total_seconds, rep.fluid_seconds,
+                 rep.total_seconds > 0 ? 100 * rep.fluid_seconds / rep.total_seconds : 0.0);
+    if (p.fluid)
+      std::fprintf(stderr, "  porosity %.3f..%.3f, floor hits %llu, last mass residual %.2e\n", coupling.report.min_porosity,
+                   coupling.report.max_porosity, (unsigned long long)fluid.state.porosity_floor_hits, fluid.state.last_mass_residual);
+    StateHeader h{"shake-couple", sys.time, norm(sys.gravity), p.scale_N};
+    auto prov = in.provenance;
+    prov.push_back(ctx.provenance("ok"));
+    write_state(ctx.out_path, sys, h, prov, [&](hid_t f) {
+      if (have_slope) write_slope(f, slope);
+      write_coupled_output(f, rep, p.fluid ? &fluid : nullptr);
+      auto g = h5::create_group(f, "/results/shake-couple");
+      h5::write_attribute(g, "static_buoyancy", static_cast<int64_t>(sys.buoyancy.enabled ? 1 : 0));
+      h5::write_attribute(g, "sea_level", p.sea_level);
+      h5::write_attribute(g, "fluid", static_cast<int64_t>(p.fluid ? 1 : 0));
+      h5::write_attribute(g, "coupling_interval", static_cast<int64_t>(rep.coupling_interval));
+      h5::write_attribute(g, "fluid_wall_seconds", rep.fluid_seconds);
+      h5::write_attribute(g, "total_wall_seconds", rep.total_seconds);
+    });
+  };
+  return run_tool(argc, argv, spec, declare, body);
+}
