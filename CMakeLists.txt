@@ -36,6 +36,8 @@ add_library(mhslide STATIC ${MHSLIDE_LIB_SOURCES})
 target_include_directories(mhslide PUBLIC ${CMAKE_SOURCE_DIR}/lib ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(mhslide PUBLIC Eigen3::Eigen HDF5::HDF5 CLI11::CLI11)
 target_compile_options(mhslide PUBLIC -Wall -Wextra -march=x86-64-v2)
+# Our loops carry the OpenMP threads; Eigen's own OpenMP in sparse products only spins (fluid_bench).
+target_compile_definitions(mhslide PUBLIC EIGEN_DONT_PARALLELIZE)
 if(MHSLIDE_WERROR)
   target_compile_options(mhslide PUBLIC -Werror)
 endif()
@@ -43,7 +45,7 @@ if(MHSLIDE_OPENMP)
   target_link_libraries(mhslide PUBLIC OpenMP::OpenMP_CXX)
 endif()
 
-foreach(tool deposit carve-slope consolidate shake-couple dem-bench)
+foreach(tool deposit carve-slope consolidate calibrate-biaxial shake-couple dem-bench)
   string(REPLACE "-" "_" src ${tool})
   add_executable(${tool} tools/${src}.cpp)
   target_link_libraries(${tool} PRIVATE mhslide)
@@ -68,3 +70,7 @@ if(MHSLIDE_TESTS)
   catch_discover_tests(mhslide_tests TEST_SPEC "[stage]" TEST_PREFIX "stage: "
     PROPERTIES LABELS stage TIMEOUT 600 WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 endif()
+
+# Benchmarks (bench/): the fluid step's cost on the paper-scale grid.
+add_executable(fluid-bench bench/fluid_bench.cpp)
+target_link_libraries(fluid-bench PRIVATE mhslide)

@@ -11,7 +11,7 @@ pkgs=(
   libsundials-dev          # CVODE reference solutions in verification tests
   catch2                   # Catch2 v2 tests through ctest
   gnuplot-nox              # figures
-  lammps openmpi-bin       # peer benchmark (make -f Makefile.cases bench)
+  lammps liggghts openmpi-bin  # peer benchmark (make -f Makefile.cases bench)
   python3-h5py python3-scipy python3-numpy  # acceptance checks and small helpers
 )
 missing=()

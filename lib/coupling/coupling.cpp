@@ -6,17 +6,46 @@
 #include "coupling/porosity_mapping.hpp"
 #include "core/constants.hpp"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace mhslide {
+
+namespace {
+inline int omp_thread() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+}  // namespace
 
 void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
   FluidState& s = fluid.state;
   const auto& p = sys.particles;
   const std::size_t nc = s.p.size();
-  std::vector<double> solid(nc, 0.0);
+  std::vector<double>& solid = solid_;
+  solid.assign(nc, 0.0);
   const long n = std::clamp(params.subsample, 1L, 64L);
-  for (std::size_t i = 0; i < p.size(); ++i) {
+  const long np = static_cast<long>(p.size());
+  // Per-thread accumulators summed in thread order: the same bits for a given thread count.
+  const int nthreads = sys.threads();
+  std::vector<double>& part = part_;
+  part.assign(static_cast<std::size_t>(nthreads) * nc, 0.0);
+#pragma omp parallel for num_threads(nthreads) schedule(static)
+  for (long i = 0; i < np; ++i) {
+    double* mine = part.data() + static_cast<std::size_t>(omp_thread()) * nc;
     const double r = p.radius[i];
-    // n x n points over the bounding square; the disk's area is split over the points inside it.
+    // A disk whose bounding square lies in one cell gives that cell all its area.
+    const long c0 = fluid.cell_index_at(p.x[i] - r, p.y[i] - r);
+    if (c0 >= 0 && c0 == fluid.cell_index_at(p.x[i] + r, p.y[i] + r)) {
+      mine[c0] += kPi * r * r;
+      continue;
+    }
+    // Otherwise n x n points over the bounding square; the disk's area is split over the points
+    // inside it.
     long inside = 0;
     long cells[64 * 64];
     for (long a = 0; a < n; ++a)
@@ -28,26 +57,35 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
     if (inside == 0) { inside = 1; cells[0] = fluid.cell_index_at(p.x[i], p.y[i]); }
     const double share = kPi * r * r / static_cast<double>(inside);
     for (long k = 0; k < inside; ++k)
-      if (cells[k] >= 0) solid[cells[k]] += share;
+      if (cells[k] >= 0) mine[cells[k]] += share;
   }
+  for (int t = 0; t < nthreads; ++t)
+    for (std::size_t c = 0; c < nc; ++c) solid[c] += part[static_cast<std::size_t>(t) * nc + c];
   const double cell_area = s.dx * s.dy;
   s.eps_old = s.eps;
   report.min_porosity = 1.0;
   report.max_porosity = 0.0;
+  uint64_t hits = 0;
+  double mn = 1.0, mx = 0.0;
+#pragma omp parallel for schedule(static) reduction(+ : hits) reduction(min : mn) reduction(max : mx)
   for (std::size_t c = 0; c < nc; ++c) {
     const double eps2 = std::max(0.0, 1.0 - solid[c] / cell_area);
     double eps3 = porosity_3d_from_2d(eps2);
     if (eps3 < fluid.params.porosity_floor) {  // a named floor, counted
       eps3 = fluid.params.porosity_floor;
-      ++report.porosity_floor_hits;
-      ++s.porosity_floor_hits;
+      ++hits;
     }
     s.eps[c] = eps3;
-    report.min_porosity = std::min(report.min_porosity, eps3);
-    report.max_porosity = std::max(report.max_porosity, eps3);
+    mn = std::min(mn, eps3);
+    mx = std::max(mx, eps3);
   }
+  report.porosity_floor_hits += hits;
+  s.porosity_floor_hits += hits;
+  report.min_porosity = mn;
+  report.max_porosity = mx;
   // Cell drag coefficient beta = (1 - eps) sum k_i V_i / sum V_i and the k V-weighted particle velocity.
-  std::vector<double> sum_v(nc, 0.0), sum_kv(nc, 0.0), sum_kvx(nc, 0.0), sum_kvy(nc, 0.0);
+  std::vector<double>&sum_v = sum_v_, &sum_kv = sum_kv_, &sum_kvx = sum_kvx_, &sum_kvy = sum_kvy_;
+  for (auto* v : {&sum_v, &sum_kv, &sum_kvx, &sum_kvy}) v->assign(nc, 0.0);
   const bool have_k = sys.external.drag_rate.size() == p.size();
   for (std::size_t i = 0; i < p.size(); ++i) {
     const long c = fluid.cell_index_at(p.x[i], p.y[i]);
@@ -80,10 +118,18 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
   sys.external.enabled = true;
   const FluidProperties& fp = fluid.params.properties;
   const double g = s.gravity;
-  std::vector<double> mag_x(s.p.size(), 0.0), mag_y(s.p.size(), 0.0), sum_v(s.p.size(), 0.0);
+  std::vector<double>&mag_x = mag_x_, &mag_y = mag_y_, &sum_v = fsum_v_;
+  for (auto* v : {&mag_x, &mag_y, &sum_v}) v->assign(s.p.size(), 0.0);
   double max_ratio = 0.0;
   std::size_t above = 0, counted = 0;
-  for (std::size_t i = 0; i < n; ++i) {
+  const long nl = static_cast<long>(n);
+  const int nthreads = sys.threads();
+  const std::size_t ncell = s.p.size();
+  std::vector<double>& part = fpart_;  // mag_x, mag_y, sum_v per thread
+  part.assign(3 * static_cast<std::size_t>(nthreads) * ncell, 0.0);
+#pragma omp parallel for num_threads(nthreads) schedule(static) reduction(max : max_ratio) reduction(+ : above, counted)
+  for (long i = 0; i < nl; ++i) {
+    double* mine = part.data() + 3 * static_cast<std::size_t>(omp_thread()) * ncell;
     const double x = p.x[i], y = p.y[i], r = p.radius[i], d = 2 * r;
     const long c = fluid.cell_index_at(x, y);
     if (c < 0) {  // outside the grid: no fluid forces
@@ -113,16 +159,24 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
       const Vec2 fm = magnus_force(params.magnus_params, s.rho[c], fp.viscosity, d, {-wx, -wy}, p.omega[i]);
       fx += fm.x * scale;
       fy += fm.y * scale;
-      mag_x[c] += fm.x;  // sphere force: the fluid's reaction
-      mag_y[c] += fm.y;
+      mine[c] += fm.x;  // sphere force: the fluid's reaction
+      mine[ncell + c] += fm.y;
       const double ratio = norm(fm) / (m_sphere * g);  // F_M/W with W = m_sphere N g (PHYSICS.md 6)
       max_ratio = std::max(max_ratio, ratio);
       above += ratio > 0.05;
       ++counted;
     }
-    sum_v[c] += vs;
+    mine[2 * ncell + c] += vs;
     sys.external.fx[i] = fx;
     sys.external.fy[i] = fy;
+  }
+  for (int t = 0; t < nthreads; ++t) {
+    const double* th = part.data() + 3 * static_cast<std::size_t>(t) * ncell;
+    for (std::size_t c = 0; c < ncell; ++c) {
+      mag_x[c] += th[c];
+      mag_y[c] += th[ncell + c];
+      sum_v[c] += th[2 * ncell + c];
+    }
   }
   // Model A reaction of the explicit forces: f = (1 - eps) sum F_i / sum V_i (the drag part is in beta).
   for (std::size_t c = 0; c < s.p.size(); ++c) {

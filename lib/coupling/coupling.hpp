@@ -45,6 +45,10 @@ class Coupling {
   // The forces on the disks from the current fluid (sys.external), and the fluid's explicit
   // reaction (Magnus) per cell.
   void fluid_forces_on_particles(DemSystem& sys, Fluid& fluid);
+
+ private:
+  // Work arrays kept between calls (no allocation or page faults per update).
+  std::vector<double> solid_, part_, sum_v_, sum_kv_, sum_kvx_, sum_kvy_, mag_x_, mag_y_, fsum_v_, fpart_;
 };
 
 }  // namespace mhslide

@@ -1,11 +1,13 @@
+// (EIGEN_DONT_PARALLELIZE is set for the whole library in CMakeLists.txt: Eigen's OpenMP sparse
+// products inside every CG iteration cost more in thread start-up and spinning than they save on
+// grids of this size, measured with bench/fluid_bench.cpp.)
 #include "fluid/fluid.hpp"
 
-#include <Eigen/IterativeLinearSolvers>
-#include <Eigen/Sparse>
 #include <algorithm>
 #include <cmath>
 
 #include "core/error.hpp"
+#include "fluid/pressure_solver.hpp"
 
 namespace mhslide {
 
@@ -135,10 +137,16 @@ void Fluid::step(double dt) {
   const long nx = s.nx, ny = s.ny;
   const double dx = s.dx, dy = s.dy, mu = params.properties.viscosity, g = s.gravity, K = params.bulk_modulus;
   const std::size_t nc = static_cast<std::size_t>(nx * ny);
+  // The hydrostatic profile per row (it depends on y only).
+  auto& w = work_;  // work arrays kept between steps (no allocation or page faults per step)
+  std::vector<double>& rho_h = w.rho_h; rho_h.resize(ny);
+  std::vector<double>& p_h = w.p_h; p_h.resize(ny);
+  for (long j = 0; j < ny; ++j) { rho_h[j] = hydrostatic_density(s.cell_y(j)); p_h[j] = hydrostatic_pressure(s.cell_y(j)); }
   // Density departure from the hydrostatic profile, per cell (exactly 0 at rest).
-  std::vector<double> drho(nc);
+  std::vector<double>& drho = w.drho; drho.resize(nc);
+#pragma omp parallel for schedule(static)
   for (long j = 0; j < ny; ++j)
-    for (long i = 0; i < nx; ++i) drho[s.cell(i, j)] = s.rho[s.cell(i, j)] - hydrostatic_density(s.cell_y(j));
+    for (long i = 0; i < nx; ++i) drho[s.cell(i, j)] = s.rho[s.cell(i, j)] - rho_h[j];
   auto cellv = [&](const std::vector<double>& f, long i, long j) { return f[s.cell(std::clamp(i, 0L, nx - 1), std::clamp(j, 0L, ny - 1))]; };
   // Face averages of cell fields (boundary faces take the inner cell).
   auto xface_avg = [&](const std::vector<double>& f, long i, long j) { return 0.5 * (cellv(f, i - 1, j) + cellv(f, i, j)); };
@@ -148,16 +156,41 @@ void Fluid::step(double dt) {
     if (j < 0) return params.bottom_excess_pressure;
     return s.p[s.cell(i, j)];
   };
-  const std::vector<double> u0 = s.u, v0 = s.v;
+  // Face values of the cell fields, once per step (boundary faces take the inner cell).
+  const std::size_t nux = static_cast<std::size_t>((nx + 1) * ny), nvy = static_cast<std::size_t>(nx * (ny + 1));
+  for (auto* v : {&w.ex, &w.rx, &w.bx, &w.vbx, &w.fxx, &w.us, &w.Du}) v->resize(nux);
+  for (auto* v : {&w.ey, &w.ry, &w.by, &w.vby, &w.fyy, &w.dry, &w.vs, &w.Dv}) v->resize(nvy);
+  auto &ex = w.ex, &rx = w.rx, &bx = w.bx, &vbx = w.vbx, &fxx = w.fxx;
+  auto &ey = w.ey, &ry = w.ry, &by = w.by, &vby = w.vby, &fyy = w.fyy, &dry = w.dry;
+#pragma omp parallel for schedule(static)
+  for (long j = 0; j < ny; ++j)
+    for (long i = 0; i <= nx; ++i) {
+      const std::size_t f = s.uface(i, j);
+      ex[f] = xface_avg(s.eps, i, j); rx[f] = xface_avg(s.rho, i, j); bx[f] = xface_avg(s.beta, i, j);
+      vbx[f] = xface_avg(s.vbar_x, i, j); fxx[f] = xface_avg(s.fx_extra, i, j);
+    }
+#pragma omp parallel for schedule(static)
+  for (long j = 0; j <= ny; ++j)
+    for (long i = 0; i < nx; ++i) {
+      const std::size_t f = s.vface(i, j);
+      ey[f] = yface_avg(s.eps, i, j); ry[f] = yface_avg(s.rho, i, j); by[f] = yface_avg(s.beta, i, j);
+      vby[f] = yface_avg(s.vbar_y, i, j); fyy[f] = yface_avg(s.fy_extra, i, j); dry[f] = yface_avg(drho, i, j);
+    }
+  w.u0 = s.u;
+  w.v0 = s.v;
+  const std::vector<double>& u0 = w.u0;
+  const std::vector<double>& v0 = w.v0;
   auto U = [&](long i, long j) { return u0[s.uface(std::clamp(i, 0L, nx), std::clamp(j, 0L, ny - 1))]; };
   auto V = [&](long i, long j) { return v0[s.vface(std::clamp(i, 0L, nx - 1), std::clamp(j, 0L, ny))]; };
 
   // 1-2. Predictor and 3. implicit drag on x-faces.
-  std::vector<double> us(u0.size()), vs(v0.size()), Du(u0.size()), Dv(v0.size());
+  auto &us = w.us, &vs = w.vs, &Du = w.Du, &Dv = w.Dv;
+#pragma omp parallel for schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i <= nx; ++i) {
-      const double e = xface_avg(s.eps, i, j), r = xface_avg(s.rho, i, j), b = xface_avg(s.beta, i, j);
-      const double uc = U(i, j);
+      const std::size_t fi = s.uface(i, j);
+      const double e = ex[fi], r = rx[fi], b = bx[fi];
+      const double uc = u0[fi];
       double acc = 0.0;
       if (i > 0 && i < nx) {
         const double va = 0.25 * (V(i - 1, j) + V(i, j) + V(i - 1, j + 1) + V(i, j + 1));
@@ -165,7 +198,7 @@ void Fluid::step(double dt) {
         const double dudy = va > 0 ? (uc - U(i, j - 1)) / dy : (U(i, j + 1) - uc) / dy;
         const double lap = (U(i + 1, j) - 2 * uc + U(i - 1, j)) / (dx * dx) + (U(i, j + 1) - 2 * uc + U(i, j - 1)) / (dy * dy);
         const double gradp = (pval(i, j) - pval(i - 1, j)) / dx;
-        acc = (-e * r * (uc * dudx + va * dudy) + e * mu * lap - e * gradp - xface_avg(s.fx_extra, i, j)) / (e * r);
+        acc = (-e * r * (uc * dudx + va * dudy) + e * mu * lap - e * gradp - fxx[fi]) / (e * r);
       } else {
         // Open boundary face: pressure force from the boundary value half a cell away.
         const long ic = i == 0 ? 0 : nx - 1;
@@ -173,15 +206,16 @@ void Fluid::step(double dt) {
         acc = (-e * gradp - cellv(s.fx_extra, ic, j)) / (e * r);
       }
       const double ustar = uc + dt * acc;
-      const double vb = xface_avg(s.vbar_x, i, j);
-      us[s.uface(i, j)] = (e * r * ustar + dt * b * vb) / (e * r + dt * b);
-      Du[s.uface(i, j)] = dt * e / (e * r + dt * b);
+      us[fi] = (e * r * ustar + dt * b * vbx[fi]) / (e * r + dt * b);
+      Du[fi] = dt * e / (e * r + dt * b);
     }
   // y-faces, with the buoyancy of the density departure.
+#pragma omp parallel for schedule(static)
   for (long j = 0; j <= ny; ++j)
     for (long i = 0; i < nx; ++i) {
-      const double e = yface_avg(s.eps, i, j), r = yface_avg(s.rho, i, j), b = yface_avg(s.beta, i, j);
-      const double vc = V(i, j);
+      const std::size_t fj = s.vface(i, j);
+      const double e = ey[fj], r = ry[fj], b = by[fj];
+      const double vc = v0[fj];
       double acc = 0.0;
       if (j > 0 && j < ny) {
         const double ua = 0.25 * (U(i, j - 1) + U(i + 1, j - 1) + U(i, j) + U(i + 1, j));
@@ -189,61 +223,55 @@ void Fluid::step(double dt) {
         const double dvdy = vc > 0 ? (vc - V(i, j - 1)) / dy : (V(i, j + 1) - vc) / dy;
         const double lap = (V(i + 1, j) - 2 * vc + V(i - 1, j)) / (dx * dx) + (V(i, j + 1) - 2 * vc + V(i, j - 1)) / (dy * dy);
         const double gradp = (pval(i, j) - pval(i, j - 1)) / dy;
-        const double body = -e * yface_avg(drho, i, j) * g;
-        acc = (-e * r * (ua * dvdx + vc * dvdy) + e * mu * lap - e * gradp + body - yface_avg(s.fy_extra, i, j)) / (e * r);
+        const double body = -e * dry[fj] * g;
+        acc = (-e * r * (ua * dvdx + vc * dvdy) + e * mu * lap - e * gradp + body - fyy[fj]) / (e * r);
       } else {
         const long jc = j == 0 ? 0 : ny - 1;
         const double gradp = j == 0 ? (pval(i, 0) - params.bottom_excess_pressure) / (0.5 * dy) : (0.0 - pval(i, ny - 1)) / (0.5 * dy);
         acc = (-e * gradp - e * drho[s.cell(i, jc)] * g - cellv(s.fy_extra, i, jc)) / (e * r);
       }
       const double vstar = vc + dt * acc;
-      const double vb = yface_avg(s.vbar_y, i, j);
-      vs[s.vface(i, j)] = (e * r * vstar + dt * b * vb) / (e * r + dt * b);
-      Dv[s.vface(i, j)] = dt * e / (e * r + dt * b);
+      vs[fj] = (e * r * vstar + dt * b * vby[fj]) / (e * r + dt * b);
+      Dv[fj] = dt * e / (e * r + dt * b);
     }
 
-  // 4. Pressure-Helmholtz correction: SPD system for the increment q (0 on every boundary).
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(5 * nc);
-  Eigen::VectorXd rhs(static_cast<Eigen::Index>(nc));
+  // 4. Pressure-Helmholtz correction: SPD system for the increment q (0 on every boundary), solved
+  // matrix-free on the five-point stencil (fluid/pressure_solver.hpp).
+  system_.resize(nx, ny);
+  std::vector<double>& rhs = w.rhs;
+  rhs.resize(nc);
+#pragma omp parallel for schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const std::size_t c = s.cell(i, j);
       const double csq = K / s.rho[c];
-      double diag = s.eps[c] / (csq * dt);
-      double div = 0.0;
-      // Faces: west, east, south, north.
-      struct F { long ni, nj; double flux_coef, h, sign; };
-      const double ew = xface_avg(s.eps, i, j) * xface_avg(s.rho, i, j), ee = xface_avg(s.eps, i + 1, j) * xface_avg(s.rho, i + 1, j);
-      const double es = yface_avg(s.eps, i, j) * yface_avg(s.rho, i, j), en = yface_avg(s.eps, i, j + 1) * yface_avg(s.rho, i, j + 1);
-      div += (ee * us[s.uface(i + 1, j)] - ew * us[s.uface(i, j)]) / dx + (en * vs[s.vface(i, j + 1)] - es * vs[s.vface(i, j)]) / dy;
-      const F faces[4] = {{i - 1, j, ew * Du[s.uface(i, j)], dx, 0}, {i + 1, j, ee * Du[s.uface(i + 1, j)], dx, 0},
-                          {i, j - 1, es * Dv[s.vface(i, j)], dy, 0}, {i, j + 1, en * Dv[s.vface(i, j + 1)], dy, 0}};
-      for (const auto& f : faces) {
-        const bool inside = f.ni >= 0 && f.ni < nx && f.nj >= 0 && f.nj < ny;
-        const double a = f.flux_coef / (f.h * (inside ? f.h : 0.5 * f.h));
-        diag += a;
-        if (inside) trip.emplace_back(static_cast<int>(c), static_cast<int>(s.cell(f.ni, f.nj)), -a);
-      }
-      trip.emplace_back(static_cast<int>(c), static_cast<int>(c), diag);
-      rhs[static_cast<Eigen::Index>(c)] = -((s.eps[c] - s.eps_old[c]) * s.rho[c] / dt + div);
+      const std::size_t fw = s.uface(i, j), fe = s.uface(i + 1, j), fs = s.vface(i, j), fn = s.vface(i, j + 1);
+      const double ew = ex[fw] * rx[fw], ee = ex[fe] * rx[fe], es = ey[fs] * ry[fs], en = ey[fn] * ry[fn];
+      const double div = (ee * us[fe] - ew * us[fw]) / dx + (en * vs[fn] - es * vs[fs]) / dy;
+      // Neighbour coefficients; a boundary neighbour is the Dirichlet value half a cell away.
+      const double as = es * Dv[s.vface(i, j)] / (dy * (j > 0 ? dy : 0.5 * dy));
+      const double aw = ew * Du[s.uface(i, j)] / (dx * (i > 0 ? dx : 0.5 * dx));
+      const double ae = ee * Du[s.uface(i + 1, j)] / (dx * (i + 1 < nx ? dx : 0.5 * dx));
+      const double an = en * Dv[s.vface(i, j + 1)] / (dy * (j + 1 < ny ? dy : 0.5 * dy));
+      system_.diag[c] = s.eps[c] / (csq * dt) + as + aw + ae + an;
+      system_.south[c] = j > 0 ? as : 0.0;
+      system_.west[c] = i > 0 ? aw : 0.0;
+      system_.east[c] = i + 1 < nx ? ae : 0.0;
+      system_.north[c] = j + 1 < ny ? an : 0.0;
+      rhs[c] = -((s.eps[c] - s.eps_old[c]) * s.rho[c] / dt + div);
     }
-  Eigen::SparseMatrix<double> A(static_cast<Eigen::Index>(nc), static_cast<Eigen::Index>(nc));
-  A.setFromTriplets(trip.begin(), trip.end());
-  Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> cg;
-  cg.setTolerance(params.solver_tolerance);
-  cg.setMaxIterations(params.solver_max_iterations);
-  cg.compute(A);
-  Eigen::VectorXd q = cg.solve(rhs);
-  s.last_iterations = cg.iterations();
-  if (cg.info() != Eigen::Success && cg.error() > 1e-6)
-    throw RunError("the fluid's pressure equation did not converge (relative residual " + std::to_string(cg.error()) +
-                   "): lower the fluid step or check the porosity field");
-  if (!q.allFinite()) throw RunError("the fluid's pressure correction is not finite: the coupled run is unstable");
+  std::vector<double>& q = w.q;
+  const SolveResult sol = solve_five_point_cg(system_, rhs, q, params.solver_tolerance, params.solver_max_iterations);
+  s.last_iterations = sol.iterations;
+  if (!sol.converged && sol.relative_residual > 1e-6)
+    throw RunError("the fluid's pressure equation did not converge (relative residual " +
+                   std::to_string(sol.relative_residual) + "): lower the fluid step or check the porosity field");
+  for (double v : q)
+    if (!std::isfinite(v)) throw RunError("the fluid's pressure correction is not finite: the coupled run is unstable");
 
   // 5. Update velocities, pressure, density; mass balance.
   const double mass0 = total_mass();
-  auto qv = [&](long i, long j) -> double { return (i < 0 || j < 0 || i >= nx || j >= ny) ? 0.0 : q[static_cast<Eigen::Index>(s.cell(i, j))]; };
+  auto qv = [&](long i, long j) -> double { return (i < 0 || j < 0 || i >= nx || j >= ny) ? 0.0 : q[s.cell(i, j)]; };
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i <= nx; ++i) {
       const double h = (i == 0 || i == nx) ? 0.5 * dx : dx;
@@ -267,18 +295,19 @@ void Fluid::step(double dt) {
   // The linearised density of the pressure equation (rho* + q/c^2) keeps the mass balance exact;
   // the equation of state is then applied, whose difference is second order in q/K.
   double mass_lin = 0.0;
-  for (std::size_t c = 0; c < nc; ++c) mass_lin += s.eps[c] * (s.rho[c] + q[static_cast<Eigen::Index>(c)] * s.rho[c] / K);
+  for (std::size_t c = 0; c < nc; ++c) mass_lin += s.eps[c] * (s.rho[c] + q[c] * s.rho[c] / K);
   mass_lin *= dx * dy;
   double mass_old = 0.0;
   for (std::size_t c = 0; c < nc; ++c) mass_old += s.eps_old[c] * s.rho[c];
   mass_old *= dx * dy;
   (void)mass0;
   s.last_mass_residual = std::fabs(mass_lin - mass_old - dt * inflow) / std::max(mass_old, 1e-300);
+#pragma omp parallel for schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const std::size_t c = s.cell(i, j);
-      s.p[c] += q[static_cast<Eigen::Index>(c)];
-      s.rho[c] = params.properties.density * std::exp((hydrostatic_pressure(s.cell_y(j)) + s.p[c] - kReferencePressure) / K);
+      s.p[c] += q[c];
+      s.rho[c] = params.properties.density * std::exp((p_h[j] + s.p[c] - kReferencePressure) / K);
     }
   s.eps_old = s.eps;
   s.time += dt;

@@ -3,7 +3,7 @@
 // (PHYSICS.md section 5, Model A default, Model B option), solved for the excess pressure over the
 // fluid's own compressible hydrostatic profile with the semi-implicit pressure correction of
 // section 5: explicit advection (first-order upwind) and viscosity, pointwise implicit drag, and a
-// symmetric positive-definite pressure-Helmholtz equation (Eigen's conjugate gradient) that makes
+// symmetric positive-definite pressure-Helmholtz equation (matrix-free Jacobi-PCG) that makes
 // acoustics and drag implicit. Boundaries: static hydraulic pressure on every side (p' = 0) or an
 // imposed excess head on one side (seepage); velocities have zero normal gradient; the box walls
 // are invisible to the fluid. Cell fields are y-major: index j*nx + i.
@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "coupling/drag_laws.hpp"
+#include "fluid/pressure_solver.hpp"
 
 namespace mhslide {
 
@@ -78,6 +79,12 @@ class Fluid {
   // Cell-centred velocity (ny, nx, 2) for output.
   std::vector<double> cell_velocity() const;
   double advective_time_step_limit(double cfl = 0.5) const;
+
+ private:
+  FivePointSystem system_;  // the pressure equation's stencil, refilled every step
+  struct Work {
+    std::vector<double> rho_h, p_h, drho, ex, rx, bx, vbx, fxx, ey, ry, by, vby, fyy, dry, u0, v0, us, vs, Du, Dv, rhs, q;
+  } work_;
 };
 
 }  // namespace mhslide

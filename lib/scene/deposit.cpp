@@ -201,7 +201,8 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
     if (!settled)
       log_warning("layer " + std::to_string(layer) + " did not reach equilibrium in max_steps_per_layer = " +
                   std::to_string(p.max_steps_per_layer) + " steps; continuing");
-    sys.walls[piston].active = false;
+    // A lid keeps the last piston where it stopped (a weightless deposit would spring apart).
+    sys.walls[piston].active = p.lid && layer == p.layers;
     sys.walls[piston].velocity = {0, 0};
     rep.layer_bottom.push_back(base);
     rep.layer_top.push_back(target_top);
@@ -237,7 +238,8 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
     if (w.name == "left" || w.name == "right") w.b.y = p.box_height;
     w.velocity = {0, 0};
   }
-  sys.walls.pop_back();  // the piston
+  if (p.lid) sys.walls[piston].name = "lid";
+  else sys.walls.pop_back();  // the piston
   sys.rebuild_neighbors();
   sys.settings.local_damping = 0.0;
 

@@ -35,6 +35,9 @@ struct DepositParams {
   double equilibrium_max_speed = 1e-3;  // m/s
   long max_steps_per_layer = 400000;
   long max_final_steps = 2000000;
+  // Keep the last layer's piston as a fixed lid through the final relaxation and in the result
+  // (wall "lid"); off by default. A deposit without gravity (the biaxial specimen) needs it.
+  bool lid = false;
 };
 
 struct DepositReport {

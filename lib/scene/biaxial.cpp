@@ -1,0 +1,911 @@
+#include "scene/biaxial.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "core/constants.hpp"
+#include "core/error.hpp"
+#include "core/progress.hpp"
+#include "io/figures.hpp"
+#include "io/hdf5.hpp"
+#include "scene/deposit.hpp"
+
+namespace mhslide {
+
+// ---- Loop measures ------------------------------------------------------------------------------
+
+double shoelace_area(const std::vector<double>& x, const std::vector<double>& y) {
+  const std::size_t n = std::min(x.size(), y.size());
+  if (n < 3) return 0.0;
+  // Shifted to the first vertex: the same area, less cancellation for strains of 1e-4.
+  double s = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t m = (k + 1) % n;
+    const double xk = x[k] - x[0], yk = y[k] - y[0], xm = x[m] - x[0], ym = y[m] - y[0];
+    s += xk * ym - xm * yk;
+  }
+  return 0.5 * std::fabs(s);
+}
+
+LoopMeasures loop_measures(const std::vector<double>& eps, const std::vector<double>& q) {
+  LoopMeasures m;
+  const std::size_t n = std::min(eps.size(), q.size());
+  if (n < 3) return m;
+  std::size_t up = 0, low = 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    if (q[k] > q[up]) up = k;
+    if (q[k] < q[low]) low = k;
+  }
+  m.q_up = q[up];
+  m.q_low = q[low];
+  m.eps_up = eps[up];
+  m.eps_low = eps[low];
+  const double dq = m.q_up - m.q_low, de = m.eps_up - m.eps_low;
+  m.E_d = de != 0.0 ? dq / de : std::numeric_limits<double>::quiet_NaN();
+  m.loop_area = shoelace_area(eps, q);
+  m.triangle_area = dq * de / 8.0;
+  m.damping_ratio = m.triangle_area != 0.0 ? m.loop_area / (4.0 * kPi * std::fabs(m.triangle_area))
+                                           : std::numeric_limits<double>::quiet_NaN();
+  return m;
+}
+
+double mean_of_range(const std::vector<double>& v, std::size_t first, std::size_t last) {
+  double s = 0;
+  std::size_t n = 0;
+  for (std::size_t k = first; k <= last && k < v.size(); ++k) {
+    if (!std::isfinite(v[k])) continue;
+    s += v[k];
+    ++n;
+  }
+  return n ? s / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
+}
+
+// ---- Parameters ---------------------------------------------------------------------------------
+
+void validate(const BiaxialParams& p) {
+  p.specimen.psd.validate();
+  auto need = [](bool ok, const std::string& msg) {
+    if (!ok) throw InputError(msg);
+  };
+  need(p.saturations.size() >= 1, "saturations: give at least one saturation, e.g. 0,25,30,40,50");
+  for (double s : p.saturations)
+    need(s >= 0.0 && s <= 1.0, "saturations: every value must lie in [0, 100] %");
+  need(p.confining_stress > 0, "confining_stress must be positive (effective sigma'_3, Pa)");
+  need(p.bonding_stress > 0, "bonding_stress must be positive (Pa)");
+  need(p.bonding_stress <= p.confining_stress * 1.000001,
+       "bonding_stress must not exceed confining_stress: the bonds are installed, then the specimen is consolidated to "
+       "sigma'_3");
+  need(p.strain_target > 0 && p.strain_target < 0.5, "strain_target must lie in (0, 0.5)");
+  need(p.cyclic_amplitude > 0, "cyclic_amplitude must be positive (Pa)");
+  need(p.cycles >= 3, "cycles must be at least 3 (the loop measures are reported for cycles 2-10)");
+  need(p.frequency > 0 && p.time_compression > 0, "frequency and time_compression must be positive");
+  need(p.specimen.width >= 4 * p.specimen.psd.d_max && p.specimen.height >= 4 * p.specimen.psd.d_max,
+       "the specimen must be at least four largest diameters wide and high");
+  need(p.specimen.height >= p.specimen.layers * p.specimen.psd.d_max,
+       "specimen_height is less than one largest diameter per layer: use fewer layers");
+}
+
+std::vector<double> parse_saturation_list(const std::string& text) {
+  std::vector<double> out;
+  std::string item;
+  std::stringstream ss(text);
+  auto bad = [&](const std::string& why) {
+    return InputError("saturations '" + text + "': " + why +
+                      " (give percentages separated by commas, e.g. --saturations 0,25,30,40,50)");
+  };
+  while (std::getline(ss, item, ',')) {
+    // trim spaces and an optional trailing '%' or surrounding brackets/quotes
+    auto strip = [](std::string s) {
+      const char* ws = " \t[]\"'";
+      s.erase(0, s.find_first_not_of(ws));
+      const auto e = s.find_last_not_of(ws);
+      s = e == std::string::npos ? std::string() : s.substr(0, e + 1);
+      if (!s.empty() && s.back() == '%') s.pop_back();
+      return s;
+    };
+    item = strip(item);
+    if (item.empty()) throw bad("empty entry");
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      throw bad("'" + item + "' is not a number");
+    }
+    if (used != item.size()) throw bad("'" + item + "' is not a number");
+    if (!(v >= 0.0 && v <= 100.0)) throw bad("'" + item + "' is outside [0, 100] %");
+    for (double o : out)
+      if (std::fabs(o - v / 100.0) < 1e-12) throw bad("'" + item + "' appears twice");
+    out.push_back(v / 100.0);
+  }
+  if (out.empty()) throw bad("no saturation given");
+  return out;
+}
+
+std::string saturation_group_name(double s) {
+  const double pct = 100.0 * s;
+  const double r = std::round(pct);
+  char buf[32];
+  if (std::fabs(pct - r) < 1e-9) {
+    std::snprintf(buf, sizeof buf, "S%02ld", static_cast<long>(r));
+  } else {
+    std::snprintf(buf, sizeof buf, "S%g", pct);
+    for (char* c = buf; *c; ++c)
+      if (*c == '.') *c = 'p';
+  }
+  return buf;
+}
+
+// ---- Specimen -----------------------------------------------------------------------------------
+
+void set_biaxial_walls(DemSystem& sys) {
+  const auto& p = sys.particles;
+  if (p.size() == 0) throw InputError("the specimen has no disks");
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    x0 = std::min(x0, p.x[i] - p.radius[i]);
+    x1 = std::max(x1, p.x[i] + p.radius[i]);
+    y0 = std::min(y0, p.y[i] - p.radius[i]);
+    y1 = std::max(y1, p.y[i] + p.radius[i]);
+  }
+  const double W = x1 - x0, H = y1 - y0;
+  // Wall history refers to wall indices: drop it before the walls change.
+  for (auto& h : sys.contacts.wall_history) h = ContactHistory{};
+  sys.walls.clear();
+  auto wall = [](const char* name, Vec2 a, Vec2 b) {
+    Wall w;
+    w.name = name;
+    w.a = a;
+    w.b = b;
+    w.frictionless = true;
+    return w;
+  };
+  sys.walls.push_back(wall("bottom", {x0 - W, y0}, {x1 + W, y0}));
+  sys.walls.push_back(wall("left", {x0, y0 - H}, {x0, y1 + H}));
+  sys.walls.push_back(wall("right", {x1, y0 - H}, {x1, y1 + H}));
+  sys.walls.push_back(wall("top", {x0 - W, y1}, {x1 + W, y1}));
+}
+
+void make_biaxial_specimen(DemSystem& sys, const BiaxialSpecimenParams& sp) {
+  DepositParams dp;
+  dp.box_width = sp.width;
+  dp.box_height = sp.height;
+  dp.deposit_height = sp.height;
+  dp.psd = sp.psd;
+  dp.density = sp.density;
+  dp.target_void_ratio = sp.target_void_ratio;
+  dp.layers = sp.layers;
+  dp.undercompaction_ratio = sp.undercompaction_ratio;
+  dp.gravity = 0.0;  // PHYSICS.md 8: no gravity; the piston compacts each layer against the floor
+  dp.seed = sp.seed;
+  dp.compaction_friction = sp.compaction_friction;
+  dp.lid = true;  // without gravity the pressed layers would spring apart once the piston left
+  // The specimen is consolidated by the servo walls next: the deposit need only come to rest
+  // roughly (rattlers without contacts keep their speed in zero gravity).
+  dp.equilibrium_ratio = 1e-2;
+  dp.equilibrium_max_speed = 0.05;
+  run_deposit(sys, dp);
+  sys.gravity = {0.0, 0.0};
+  auto& ps = sys.particles;
+  for (std::size_t i = 0; i < ps.size(); ++i) ps.vx[i] = ps.vy[i] = ps.omega[i] = 0.0;
+  set_biaxial_walls(sys);
+  sys.rebuild_neighbors();
+}
+
+void cut_biaxial_specimen(DemSystem& sys, const BiaxialSpecimenParams& sp) {
+  auto& p = sys.particles;
+  if (p.size() == 0) throw InputError("the input deposit has no disks");
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    x0 = std::min(x0, p.x[i] - p.radius[i]);
+    x1 = std::max(x1, p.x[i] + p.radius[i]);
+    y0 = std::min(y0, p.y[i] - p.radius[i]);
+  }
+  const double xc = 0.5 * (x0 + x1);
+  const double wx0 = std::max(x0, xc - 0.5 * sp.width), wx1 = std::min(x1, xc + 0.5 * sp.width);
+  const double wy0 = y0, wy1 = y0 + sp.height;
+  std::vector<uint8_t> keep(p.size(), 0);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = p.radius[i];
+    keep[i] = p.x[i] - r >= wx0 && p.x[i] + r <= wx1 && p.y[i] - r >= wy0 && p.y[i] + r <= wy1;
+    kept += keep[i];
+  }
+  if (kept < 50)
+    throw InputError("the input deposit yields only " + std::to_string(kept) +
+                     " disks for the specimen window: give a larger deposit or a smaller specimen");
+  // A new specimen: the deposit's contact history and bonds are dropped.
+  sys.contacts.clear();
+  sys.set_pending_contacts({});
+  sys.bonds.clear();
+  sys.breaks.clear();
+  sys.lists_restored = sys.forces_restored = false;
+  p.compact(keep);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.vx[i] = p.vy[i] = p.omega[i] = 0.0;
+  }
+  sys.gravity = {0.0, 0.0};
+  set_biaxial_walls(sys);
+}
+
+BiaxialStress biaxial_stress(const DemSystem& sys) {
+  BiaxialStress s;
+  const auto& w = sys.walls;
+  s.height = w[kWallTop].a.y - w[kWallBottom].a.y;
+  s.width = w[kWallRight].a.x - w[kWallLeft].a.x;
+  s.sigma_1 = 0.5 * (w[kWallTop].reaction.y - w[kWallBottom].reaction.y) / s.width;
+  s.sigma_3 = 0.5 * (w[kWallRight].reaction.x - w[kWallLeft].reaction.x) / s.height;
+  const double area = s.height * s.width;
+  s.sigma_3_lw = sys.contact_stress_sum[0] / area;
+  s.sigma_1_lw = sys.contact_stress_sum[3] / area;
+  return s;
+}
+
+double specimen_void_ratio(const DemSystem& sys) {
+  double solid = 0;
+  for (double r : sys.particles.radius) solid += kPi * r * r;
+  const BiaxialStress s = biaxial_stress(sys);
+  return s.height * s.width / solid - 1.0;
+}
+
+namespace {
+
+double elapsed_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Number of disks touching each wall.
+struct WallContacts {
+  double bottom = 0, left = 0, right = 0, top = 0;
+  double axial() const { return 0.5 * (bottom + top); }
+  double lateral() const { return 0.5 * (left + right); }
+};
+
+WallContacts count_wall_contacts(const DemSystem& sys) {
+  WallContacts c;
+  const auto& p = sys.particles;
+  const auto& w = sys.walls;
+  const double yb = w[kWallBottom].a.y, yt = w[kWallTop].a.y, xl = w[kWallLeft].a.x, xr = w[kWallRight].a.x;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = p.radius[i];
+    c.bottom += p.y[i] - r < yb;
+    c.top += p.y[i] + r > yt;
+    c.left += p.x[i] - r < xl;
+    c.right += p.x[i] + r > xr;
+  }
+  return c;
+}
+
+// A servo for a pair of opposite walls moving symmetrically: outward speed for a stress error
+// (measured - target). Proportional part G e with G = alpha L/(K_n N_c dt) (PHYSICS.md 8), so one
+// step's wall motion changes the wall-contact stress by alpha e; the integral part accumulates
+// G e / integral_steps per step and carries the steady speed a test needs (dilation, loading),
+// which a proportional servo would buy with a lasting error.
+// The wall-contact dashpots (c_n = 2 r_n sqrt(m K_n)) answer a wall speed at once, so the stress
+// a wall's contacts gain in one step is (K_n dt + c_n) v N_c / L: the gain uses K_n dt + c_n in place
+// of K_n dt (with the dashpot left out, alpha = 0.5 acts as about 1.5 here and the servo keeps the
+// specimen ringing).
+class PairServo {
+ public:
+  PairServo(const ServoParams& p, const DemSystem& sys) : p_(p) {
+    const auto& law = sys.settings.jiang;
+    double m = 0;
+    for (std::size_t i = 0; i < sys.particles.size(); ++i) m += disk_mass(sys.particles.radius[i], sys.particles.density[i]);
+    m /= std::max<std::size_t>(1, sys.particles.size());
+    k_dt_ = law.normal_stiffness * sys.dt() + 2.0 * law.normal_damping_ratio * std::sqrt(m * law.normal_stiffness);
+  }
+  double operator()(double error, double length, double contacts) {
+    const double g = p_.alpha * length / (k_dt_ * std::max(1.0, contacts));
+    const double vp = g * error;
+    if (p_.integral_steps > 0) integral_ = std::clamp(integral_ + vp / p_.integral_steps, -p_.max_speed, p_.max_speed);
+    return std::clamp(vp + integral_, -p_.max_speed, p_.max_speed);
+  }
+
+ private:
+  ServoParams p_;
+  double k_dt_ = 0;  // K_n dt + c_n, N s/m
+  double integral_ = 0;
+};
+
+void set_wall_speeds(DemSystem& sys, double axial_out, double lateral_out) {
+  auto& w = sys.walls;
+  w[kWallBottom].velocity = {0.0, -axial_out};
+  w[kWallTop].velocity = {0.0, axial_out};
+  w[kWallLeft].velocity = {-lateral_out, 0.0};
+  w[kWallRight].velocity = {lateral_out, 0.0};
+}
+
+// Running mean of the stresses and sizes over a sampling interval.
+struct StressMean {
+  double n = 0, h = 0, w = 0, s1 = 0, s3 = 0, l1 = 0, l3 = 0, extra = 0;
+  void add(const BiaxialStress& s, double x = 0) {
+    n += 1; h += s.height; w += s.width; s1 += s.sigma_1; s3 += s.sigma_3; l1 += s.sigma_1_lw; l3 += s.sigma_3_lw;
+    extra += x;
+  }
+  BiaxialStress mean() const {
+    BiaxialStress s;
+    if (n == 0) return s;
+    s.height = h / n; s.width = w / n; s.sigma_1 = s1 / n; s.sigma_3 = s3 / n; s.sigma_1_lw = l1 / n; s.sigma_3_lw = l3 / n;
+    return s;
+  }
+  double extra_mean() const { return n ? extra / n : 0.0; }
+};
+
+double relative(double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); }
+
+// |Love-Weber - wall|/wall of the worse of sigma_1 and sigma_3; the denominator is floored at a
+// tenth of the reference stress, so a specimen near zero stress (liquefied) does not blow it up.
+double stress_agreement(const BiaxialStress& s, double reference) {
+  const double floor = 0.1 * reference;
+  return std::max(std::fabs(s.sigma_1_lw - s.sigma_1) / std::max(std::fabs(s.sigma_1), floor),
+                  std::fabs(s.sigma_3_lw - s.sigma_3) / std::max(std::fabs(s.sigma_3), floor));
+}
+
+double mean_density(const ParticleStore& p) {
+  double s = 0;
+  for (double d : p.density) s += d;
+  return p.size() ? s / static_cast<double>(p.size()) : 0.0;
+}
+
+double solid_area(const ParticleStore& p) {
+  double s = 0;
+  for (double r : p.radius) s += kPi * r * r;
+  return s;
+}
+
+}  // namespace
+
+// ---- Procedures ---------------------------------------------------------------------------------
+
+ConsolidationResult consolidate_isotropic(DemSystem& sys, double target, const BiaxialParams& p,
+                                          const std::string& label) {
+  ConsolidationResult res;
+  sys.settings.local_damping = p.consolidation_local_damping;
+  const double dt = sys.dt();
+  PairServo axial(p.servo, sys), lateral(p.servo, sys);
+  WallContacts nc = count_wall_contacts(sys);
+  StressMean acc;
+  Progress prog(label, static_cast<double>(p.consolidation_max_steps) * dt);
+  const double t0 = sys.time;
+  long steps = 0;
+  while (true) {
+    if (steps % p.servo.contact_count_interval == 0) nc = count_wall_contacts(sys);
+    const BiaxialStress s = biaxial_stress(sys);
+    set_wall_speeds(sys, axial(s.sigma_1 - target, s.width, nc.axial()),
+                    lateral(s.sigma_3 - target, s.height, nc.lateral()));
+    const bool check = (steps + 1) % p.check_interval == 0;
+    const StepMeasures m = sys.advance(1, check);
+    ++steps;
+    acc.add(biaxial_stress(sys));
+    if (!check) continue;
+    const BiaxialStress a = acc.mean();
+    acc = StressMean{};
+    const double e1 = relative(a.sigma_1, target), e3 = relative(a.sigma_3, target);
+    if (e1 < p.consolidation_tolerance && e3 < p.consolidation_tolerance && m.unbalanced_ratio() < p.consolidation_ratio) {
+      res.steps = steps;
+      res.sigma_1 = a.sigma_1;
+      res.sigma_3 = a.sigma_3;
+      res.unbalanced_ratio = m.unbalanced_ratio();
+      break;
+    }
+    if (steps >= p.consolidation_max_steps) {
+      char buf[300];
+      std::snprintf(buf, sizeof buf,
+                    "%s: the servo did not reach %.4g Pa within %ld steps (sigma_1 %.4g, sigma_3 %.4g Pa, unbalanced "
+                    "ratio %.2e): raise consolidation_max_steps or loosen consolidation_tolerance",
+                    label.c_str(), target, p.consolidation_max_steps, a.sigma_1, a.sigma_3, m.unbalanced_ratio());
+      throw RunError(buf);
+    }
+    char extra[160];
+    std::snprintf(extra, sizeof extra, "sigma_1 %.4g  sigma_3 %.4g Pa (target %.4g)  ratio %.2e", a.sigma_1, a.sigma_3,
+                  target, m.unbalanced_ratio());
+    prog.update(sys.time - t0, extra);
+  }
+  set_wall_speeds(sys, 0.0, 0.0);
+  res.void_ratio = specimen_void_ratio(sys);
+  char extra[160];
+  std::snprintf(extra, sizeof extra, "%ld steps, sigma_1 %.4g, sigma_3 %.4g Pa, e = %.4f", res.steps, res.sigma_1,
+                res.sigma_3, res.void_ratio);
+  prog.finish(extra);
+  return res;
+}
+
+void set_mh_bond_rate(DemSystem& sys, const BiaxialParams& p, double rate) {
+  const double q = mh_strength(p.mh.strength, p.temperature, p.back_pressure, rate);
+  for (auto& b : sys.bonds)
+    if (b.kind == kMhBond) mh_bond_strengths(p.mh.envelope, q, b.width, b);
+}
+
+DrainedResult run_drained_test(DemSystem& sys, const BiaxialParams& p, const std::string& label) {
+  const auto t_start = std::chrono::steady_clock::now();
+  DrainedResult r;
+  sys.settings.local_damping = p.test_local_damping;
+  const double dt = sys.dt();
+  const BiaxialStress s0 = biaxial_stress(sys);
+  const double H0 = s0.height, W0 = s0.width, A0 = H0 * W0;
+  const double d50 = median_diameter(sys.particles), rho = mean_density(sys.particles);
+  r.strain_rate = p.axial_strain_rate > 0 ? p.axial_strain_rate
+                                          : p.inertial_number / (d50 * std::sqrt(rho / p.confining_stress));
+  const double v_full = 0.5 * r.strain_rate * H0;
+  const long nominal = static_cast<long>(std::ceil(p.strain_target / (r.strain_rate * dt)));
+  const long ramp = std::max(1L, static_cast<long>(p.ramp_fraction * static_cast<double>(nominal)));
+  const long every = std::max(1L, nominal / std::max(1L, p.drained_samples));
+  const long max_steps = 2 * nominal + ramp + 1000;
+  r.bonds_before = sys.intact_bonds(kMhBond);
+  PairServo lateral(p.servo, sys);
+  WallContacts nc = count_wall_contacts(sys);
+  StressMean acc;
+  auto record = [&](const BiaxialStress& a) {
+    const double e1 = (H0 - a.height) / H0, e3 = (W0 - a.width) / W0, ev = 1.0 - a.height * a.width / A0;
+    r.eps_1.push_back(e1);
+    r.eps_3.push_back(e3);
+    r.eps_v.push_back(ev);
+    r.q.push_back(a.sigma_1 - a.sigma_3);
+    r.sigma_1.push_back(a.sigma_1);
+    r.sigma_3.push_back(a.sigma_3);
+    r.sigma_1_lw.push_back(a.sigma_1_lw);
+    r.sigma_3_lw.push_back(a.sigma_3_lw);
+    const double pm = 0.5 * (a.sigma_1 + a.sigma_3);
+    r.inertial_number.push_back(pm > 0 ? r.strain_rate * d50 * std::sqrt(rho / pm) : 0.0);
+  };
+  record(s0);
+  Progress prog(label, p.strain_target);
+  long steps = 0;
+  while (true) {
+    if (steps % p.servo.contact_count_interval == 0) nc = count_wall_contacts(sys);
+    const BiaxialStress s = biaxial_stress(sys);
+    const double va = -v_full * std::min(1.0, static_cast<double>(steps + 1) / static_cast<double>(ramp));
+    set_wall_speeds(sys, va, lateral(s.sigma_3 - p.confining_stress, s.height, nc.lateral()));
+    sys.advance(1, false);
+    ++steps;
+    const BiaxialStress now = biaxial_stress(sys);
+    acc.add(now);
+    const double e1_now = (H0 - now.height) / H0;
+    const bool done = e1_now >= p.strain_target;
+    if (steps % every == 0 || done) {
+      record(acc.mean());
+      acc = StressMean{};
+      char extra[160];
+      std::snprintf(extra, sizeof extra, "eps_1 %.3f %%  q %.4g Pa  sigma_3 %.4g Pa", 100 * r.eps_1.back(), r.q.back(),
+                    r.sigma_3.back());
+      prog.update(e1_now, extra);
+    }
+    if (done) break;
+    if (steps >= max_steps) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s: axial strain %.4g after %ld steps, short of %.4g: the walls stalled",
+                    label.c_str(), e1_now, steps, p.strain_target);
+      throw RunError(buf);
+    }
+  }
+  set_wall_speeds(sys, 0.0, 0.0);
+  r.steps = steps;
+  r.bonds_after = sys.intact_bonds(kMhBond);
+  // Peak, residual, quality measures (the first sample is the state before loading).
+  std::size_t ipk = 0;
+  for (std::size_t k = 0; k < r.q.size(); ++k)
+    if (r.q[k] > r.q[ipk]) ipk = k;
+  r.peak_q = r.q[ipk];
+  r.eps_at_peak = r.eps_1[ipk];
+  const double eps_end = r.eps_1.back();
+  double sres = 0, nres = 0;
+  for (std::size_t k = 0; k < r.q.size(); ++k)
+    if (r.eps_1[k] >= eps_end - p.residual_window) { sres += r.q[k]; nres += 1; }
+  r.residual_q = nres > 0 ? sres / nres : r.q.back();
+  double sa = 0, se = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 1; k < r.q.size(); ++k) {
+    BiaxialStress a;
+    a.sigma_1 = r.sigma_1[k]; a.sigma_3 = r.sigma_3[k]; a.sigma_1_lw = r.sigma_1_lw[k]; a.sigma_3_lw = r.sigma_3_lw[k];
+    const double ag = stress_agreement(a, p.confining_stress), er = relative(r.sigma_3[k], p.confining_stress);
+    r.stress_agreement_max = std::max(r.stress_agreement_max, ag);
+    r.servo_error_max = std::max(r.servo_error_max, er);
+    r.inertial_number_max = std::max(r.inertial_number_max, r.inertial_number[k]);
+    sa += ag; se += er; ++n;
+  }
+  if (n) { r.stress_agreement_mean = sa / n; r.servo_error_mean = se / n; }
+  const double q0 = r.q.front();
+  for (std::size_t k = 1; k < r.q.size(); ++k)
+    if (r.q[k] - q0 >= p.cyclic_amplitude && r.eps_1[k] > 0) {
+      r.modulus_at_amplitude = (r.q[k] - q0) / r.eps_1[k];
+      break;
+    }
+  r.seconds = elapsed_since(t_start);
+  char extra[200];
+  std::snprintf(extra, sizeof extra, "peak q %.4g Pa at eps_1 %.2f %%, residual %.4g Pa; %ld steps; MH bonds %zu -> %zu",
+                r.peak_q, 100 * r.eps_at_peak, r.residual_q, r.steps, r.bonds_before, r.bonds_after);
+  prog.finish(extra);
+  return r;
+}
+
+CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double period, long cycles,
+                             const std::string& label) {
+  const auto t_start = std::chrono::steady_clock::now();
+  CyclicResult r;
+  sys.settings.local_damping = p.test_local_damping;
+  const double dt = sys.dt();
+  const BiaxialStress s0 = biaxial_stress(sys);
+  const double H0 = s0.height, W0 = s0.width, A0 = H0 * W0;
+  r.sigma_3_initial = s0.sigma_3;
+  r.q_initial = s0.q();
+  const long every = std::max(1L, static_cast<long>(std::llround(period / dt / static_cast<double>(p.samples_per_cycle))));
+  const long per_cycle = every * p.samples_per_cycle;
+  r.period = static_cast<double>(per_cycle) * dt;
+  const double qa = p.cyclic_amplitude, omega = 2.0 * kPi / r.period;
+  r.bonds_before = sys.intact_bonds(kMhBond);
+  PairServo axial(p.servo, sys);
+  WallContacts nc = count_wall_contacts(sys);
+  StressMean acc;
+  auto record = [&](double t, const BiaxialStress& a, double q_target) {
+    r.time.push_back(t);
+    r.eps_1.push_back((H0 - a.height) / H0);
+    r.eps_3.push_back((W0 - a.width) / W0);
+    r.q.push_back(a.sigma_1 - a.sigma_3);
+    r.q_target.push_back(q_target);
+    r.sigma_3.push_back(a.sigma_3);
+    r.excess_pore_pressure.push_back(r.sigma_3_initial - a.sigma_3);
+    {
+      const double ag = stress_agreement(a, p.confining_stress);
+      r.stress_agreement_max = std::max(r.stress_agreement_max, ag);
+      r.stress_agreement_mean += ag;
+    }
+  };
+  record(0.0, s0, r.q_initial);
+  Progress prog(label, static_cast<double>(cycles) * r.period);
+  const long total = cycles * per_cycle;
+  long steps = 0;
+  for (; steps < total;) {
+    if (steps % p.servo.contact_count_interval == 0) nc = count_wall_contacts(sys);
+    const BiaxialStress s = biaxial_stress(sys);
+    const double t_next = static_cast<double>(steps + 1) * dt;
+    const double q_target = r.q_initial + qa * std::sin(omega * t_next);
+    const double va = axial(s.q() - q_target, s.width, nc.axial());
+    // Constant area: the lateral walls go where W H = A_0 after this step's axial motion.
+    const double h_next = s.height + 2.0 * va * dt;
+    const double vl = 0.5 * (A0 / h_next - s.width) / dt;
+    set_wall_speeds(sys, va, vl);
+    sys.advance(1, false);
+    ++steps;
+    const BiaxialStress now = biaxial_stress(sys);
+    r.area_error_max = std::max(r.area_error_max, relative(now.height * now.width, A0));
+    acc.add(now, q_target);
+    if (steps % every != 0) continue;
+    record(static_cast<double>(steps) * dt, acc.mean(), acc.extra_mean());
+    acc = StressMean{};
+    r.q_tracking_error_max = std::max(r.q_tracking_error_max, std::fabs(r.q.back() - r.q_target.back()) / qa);
+    if (steps % per_cycle == 0) {
+      const std::size_t c = static_cast<std::size_t>(steps / per_cycle) - 1;
+      const std::size_t a = c * static_cast<std::size_t>(p.samples_per_cycle), b = a + p.samples_per_cycle;
+      std::vector<double> e(r.eps_1.begin() + a, r.eps_1.begin() + b + 1), q(r.q.begin() + a, r.q.begin() + b + 1);
+      r.loops.push_back(loop_measures(e, q));
+      r.cycle_excess_pore_pressure.push_back(r.excess_pore_pressure.back());
+      char extra[200];
+      std::snprintf(extra, sizeof extra, "cycle %zu: E_d %.4g Pa, lambda_d %.4f, du %.4g Pa", c + 1, r.loops.back().E_d,
+                    r.loops.back().damping_ratio, r.cycle_excess_pore_pressure.back());
+      prog.update(static_cast<double>(steps) * dt, extra, true);
+    }
+    if (r.sigma_3.back() < p.liquefaction_ratio * r.sigma_3_initial) {
+      r.liquefied = true;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s: sigma'_3 fell to %.3g Pa (below %.2g of %.4g Pa) in cycle %ld: liquefied, stopped",
+                    label.c_str(), r.sigma_3.back(), p.liquefaction_ratio, r.sigma_3_initial, steps / per_cycle + 1);
+      log_info(buf);
+      break;
+    }
+  }
+  set_wall_speeds(sys, 0.0, 0.0);
+  r.steps = steps;
+  r.bonds_after = sys.intact_bonds(kMhBond);
+  if (r.time.size() > 1) r.stress_agreement_mean /= static_cast<double>(r.time.size());
+  // Elastic wave crossings of the specimen height per period, with the wave speed sqrt(E_d/rho_bulk).
+  std::vector<double> ed;
+  for (const auto& l : r.loops) ed.push_back(l.E_d);
+  const double e_mean = mean_of_range(ed, 1, 9);
+  const double rho_bulk = mean_density(sys.particles) * solid_area(sys.particles) / A0;
+  if (std::isfinite(e_mean) && e_mean > 0) r.wave_crossings = r.period * std::sqrt(e_mean / rho_bulk) / H0;
+  r.seconds = elapsed_since(t_start);
+  char extra[200];
+  std::snprintf(extra, sizeof extra, "%zu cycles of %.4g s, %ld steps; area error %.2e; MH bonds %zu -> %zu",
+                r.loops.size(), r.period, r.steps, r.area_error_max, r.bonds_before, r.bonds_after);
+  prog.finish(extra);
+  return r;
+}
+
+BiaxialReport run_biaxial(DemSystem& sys, const BiaxialParams& p) {
+  validate(p);
+  const auto t_start = std::chrono::steady_clock::now();
+  BiaxialReport rep;
+  sys.settings.accumulate_stress = true;
+  sys.gravity = {0.0, 0.0};
+  rep.disks = sys.particles.size();
+  rep.d50 = median_diameter(sys.particles);
+  rep.dt = sys.dt();
+  rep.solid_area = solid_area(sys.particles);
+  {
+    char line[200];
+    std::snprintf(line, sizeof line, "calibrate-biaxial: %zu disks, d50 %.4g m, dt %.4g s, e = %.4f before consolidation",
+                  rep.disks, rep.d50, rep.dt, specimen_void_ratio(sys));
+    log_info(line);
+  }
+  rep.bonding_state = consolidate_isotropic(sys, p.bonding_stress, p, "biaxial: consolidation to the bonding stress");
+  const double area = mean_disk_area(sys.particles);
+  double check_s = p.period_check_saturation;
+  if (check_s < 0) check_s = *std::max_element(p.saturations.begin(), p.saturations.end());
+  const double period = 1.0 / (p.frequency * p.time_compression);
+  for (double S : p.saturations) {
+    SaturationRun run;
+    run.saturation = S;
+    const std::string name = saturation_group_name(S);
+    DemSystem spec = sys;  // every saturation starts from the same specimen
+    if (S > 0) {
+      MhBondParams mh = p.mh;
+      mh.saturation = S;
+      mh.strain_rate = 1.0;  // reference rate; each test sets its own below
+      if (p.reference_saturation > 0)
+        mh.reference_width = mh_bond_width(mh.width, p.reference_saturation, area, 0.5 * rep.d50, 0.5 * rep.d50, 0.0);
+      run.reference_width = mh.reference_width > 0 ? mh.reference_width
+                                                   : mh_bond_width(mh.width, S, area, 0.5 * rep.d50, 0.5 * rep.d50, 0.0);
+      run.bonds = install_mh_bonds(
+          spec, mh, [](uint32_t, uint32_t) { return true; },
+          [&](double, double) { return std::make_pair(p.temperature, p.back_pressure); });
+      spec.check_time_step();
+      char line[240];
+      std::snprintf(line, sizeof line,
+                    "%s: %zu MH bonds installed at %.4g Pa: mean B %.4g m, q_max %.4g Pa, R_c %.4g N/m; B_ref %.4g m",
+                    name.c_str(), run.bonds.installed, p.bonding_stress, run.bonds.mean_width, run.bonds.mean_q_max,
+                    run.bonds.mean_compressive_strength, run.reference_width);
+      log_info(line);
+    }
+    run.consolidation = consolidate_isotropic(spec, p.confining_stress, p, name + ": consolidation to sigma'_3");
+    {
+      DemSystem d = spec;
+      set_mh_bond_rate(d, p, 1.0);  // PHYSICS.md 8: the reference rate in Eq 1 (log term 0)
+      run.drained = run_drained_test(d, p, name + ": drained");
+      run.drained.bond_strain_rate = 1.0;
+    }
+    // Nominal (uncompressed) strain rate of the cyclic test for Eq 1: 4 f eps_a, with eps_a from
+    // the drained secant modulus at the cyclic amplitude.
+    double rate = 1.0;
+    if (run.drained.modulus_at_amplitude > 0)
+      rate = 4.0 * p.frequency * (p.cyclic_amplitude / run.drained.modulus_at_amplitude) * 100.0 * 60.0;
+    {
+      DemSystem c = spec;
+      set_mh_bond_rate(c, p, rate);
+      run.cyclic = run_cyclic_test(c, p, period, p.cycles, name + ": undrained cyclic");
+      run.cyclic.bond_strain_rate = rate;
+    }
+    if (p.period_check_cycles >= 2 && std::fabs(S - check_s) < 1e-12 && !run.cyclic.liquefied) {
+      DemSystem c = spec;
+      set_mh_bond_rate(c, p, rate);
+      run.check = run_cyclic_test(c, p, period * p.period_check_factor, p.period_check_cycles,
+                                  name + ": cyclic period check");
+      run.check.bond_strain_rate = rate;
+      std::vector<double> e_main, e_check;
+      for (const auto& l : run.cyclic.loops) e_main.push_back(l.E_d);
+      for (const auto& l : run.check.loops) e_check.push_back(l.E_d);
+      const std::size_t last = static_cast<std::size_t>(p.period_check_cycles) - 1;
+      const double a = mean_of_range(e_main, 1, last), b = mean_of_range(e_check, 1, last);
+      run.period_checked = std::isfinite(a) && std::isfinite(b);
+      run.period_check_difference = run.period_checked ? std::fabs(b - a) / std::fabs(a) : 0.0;
+      char line[200];
+      std::snprintf(line, sizeof line, "%s: period check: E_d %.4g Pa (T = %.4g s) vs %.4g Pa (T = %.4g s): %.2f %%%s",
+                    name.c_str(), a, run.cyclic.period, b, run.check.period, 100 * run.period_check_difference,
+                    run.period_check_difference > 0.05 ? " (above 5 %: raise time_compression's period)" : "");
+      log_info(line);
+    }
+    rep.runs.push_back(std::move(run));
+  }
+  rep.seconds = elapsed_since(t_start);
+  return rep;
+}
+
+// ---- Output -------------------------------------------------------------------------------------
+
+namespace {
+
+std::vector<double> loop_field(const std::vector<LoopMeasures>& loops, double LoopMeasures::*f) {
+  std::vector<double> v;
+  for (const auto& l : loops) v.push_back(l.*f);
+  return v;
+}
+
+double cycles_mean(const std::vector<LoopMeasures>& loops, double LoopMeasures::*f) {
+  return mean_of_range(loop_field(loops, f), 1, 9);  // cycles 2-10 (PHYSICS.md 8)
+}
+
+figures::Plot make_plot(const std::string& png, const std::string& title, const std::string& xlabel,
+                        const std::string& ylabel, const std::string& y2label) {
+  figures::Plot p;
+  p.png = png;
+  p.title = title;
+  p.xlabel = xlabel;
+  p.ylabel = ylabel;
+  p.y2label = y2label;
+  return p;
+}
+
+std::vector<double> scaled(const std::vector<double>& v, double k) {
+  std::vector<double> out(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) out[i] = v[i] * k;
+  return out;
+}
+
+}  // namespace
+
+void write_biaxial_results(hid_t file, const BiaxialReport& r, const BiaxialParams& p) {
+  h5::Handle res = h5::create_group(file, "/results");
+  h5::write_attribute(res, "procedure", "calibrate-biaxial (PHYSICS.md section 8, docs/biaxial.md)");
+  h5::write_attribute(res, "disks", static_cast<uint64_t>(r.disks));
+  h5::write_attribute(res, "d50", r.d50);
+  h5::write_attribute(res, "time_step", r.dt);
+  h5::write_attribute(res, "bonding_stress", p.bonding_stress);
+  h5::write_attribute(res, "confining_stress", p.confining_stress);
+  h5::write_attribute(res, "temperature", p.temperature);
+  h5::write_attribute(res, "back_pressure", p.back_pressure);
+  h5::write_attribute(res, "cyclic_amplitude", p.cyclic_amplitude);
+  h5::write_attribute(res, "frequency", p.frequency);
+  h5::write_attribute(res, "time_compression", p.time_compression);
+  h5::write_attribute(res, "bonding_state_void_ratio", r.bonding_state.void_ratio);
+  h5::write_attribute(res, "wall_clock_seconds", r.seconds);
+  std::vector<double> sats;
+  for (const auto& run : r.runs) sats.push_back(100.0 * run.saturation);
+  h5::write_1d(file, "/results/saturations", sats);
+  for (const auto& run : r.runs) {
+    const std::string g = "/results/" + saturation_group_name(run.saturation);
+    const auto& d = run.drained;
+    const auto& c = run.cyclic;
+    h5::write_1d(file, g + "/peak_q", std::vector<double>{d.peak_q});
+    h5::write_1d(file, g + "/residual_q", std::vector<double>{d.residual_q});
+    h5::write_1d(file, g + "/E_d", loop_field(c.loops, &LoopMeasures::E_d));
+    h5::write_1d(file, g + "/damping_ratio", loop_field(c.loops, &LoopMeasures::damping_ratio));
+    h5::write_1d(file, g + "/excess_pore_pressure", c.cycle_excess_pore_pressure);
+    h5::write_1d(file, g + "/loop_area", loop_field(c.loops, &LoopMeasures::loop_area));
+    h5::write_1d(file, g + "/triangle_area", loop_field(c.loops, &LoopMeasures::triangle_area));
+    h5::write_1d(file, g + "/q_up", loop_field(c.loops, &LoopMeasures::q_up));
+    h5::write_1d(file, g + "/q_low", loop_field(c.loops, &LoopMeasures::q_low));
+    h5::write_1d(file, g + "/eps_up", loop_field(c.loops, &LoopMeasures::eps_up));
+    h5::write_1d(file, g + "/eps_low", loop_field(c.loops, &LoopMeasures::eps_low));
+    h5::write_1d(file, g + "/eps_1", d.eps_1);
+    h5::write_1d(file, g + "/eps_3", d.eps_3);
+    h5::write_1d(file, g + "/eps_v", d.eps_v);
+    h5::write_1d(file, g + "/q", d.q);
+    h5::write_1d(file, g + "/sigma_1", d.sigma_1);
+    h5::write_1d(file, g + "/sigma_3", d.sigma_3);
+    h5::write_1d(file, g + "/sigma_1_love_weber", d.sigma_1_lw);
+    h5::write_1d(file, g + "/sigma_3_love_weber", d.sigma_3_lw);
+    h5::write_1d(file, g + "/inertial_number", d.inertial_number);
+    h5::write_1d(file, g + "/cyclic_time", c.time);
+    h5::write_1d(file, g + "/cyclic_eps_1", c.eps_1);
+    h5::write_1d(file, g + "/cyclic_eps_3", c.eps_3);
+    h5::write_1d(file, g + "/cyclic_q", c.q);
+    h5::write_1d(file, g + "/cyclic_q_target", c.q_target);
+    h5::write_1d(file, g + "/cyclic_sigma_3", c.sigma_3);
+    h5::write_1d(file, g + "/cyclic_excess_pore_pressure", c.excess_pore_pressure);
+    h5::Handle grp = h5::open_group(file, g);
+    h5::write_attribute(grp, "saturation", 100.0 * run.saturation);
+    h5::write_attribute(grp, "inertial_number", d.inertial_number_max);
+    h5::write_attribute(grp, "axial_strain_rate", d.strain_rate);
+    h5::write_attribute(grp, "eps_at_peak", d.eps_at_peak);
+    h5::write_attribute(grp, "stress_agreement", std::max(d.stress_agreement_max, c.stress_agreement_max));
+    h5::write_attribute(grp, "stress_agreement_drained", d.stress_agreement_max);
+    h5::write_attribute(grp, "stress_agreement_drained_mean", d.stress_agreement_mean);
+    h5::write_attribute(grp, "stress_agreement_cyclic", c.stress_agreement_max);
+    h5::write_attribute(grp, "stress_agreement_cyclic_mean", c.stress_agreement_mean);
+    h5::write_attribute(grp, "servo_error", d.servo_error_max);
+    h5::write_attribute(grp, "servo_error_mean", d.servo_error_mean);
+    h5::write_attribute(grp, "area_error", c.area_error_max);
+    h5::write_attribute(grp, "q_tracking_error", c.q_tracking_error_max);
+    h5::write_attribute(grp, "cyclic_period_model", c.period);
+    h5::write_attribute(grp, "wave_crossings_per_period", c.wave_crossings);
+    h5::write_attribute(grp, "cycles_completed", static_cast<int64_t>(c.loops.size()));
+    h5::write_attribute(grp, "liquefied", static_cast<int64_t>(c.liquefied ? 1 : 0));
+    h5::write_attribute(grp, "E_d_mean", cycles_mean(c.loops, &LoopMeasures::E_d));
+    h5::write_attribute(grp, "damping_ratio_mean", cycles_mean(c.loops, &LoopMeasures::damping_ratio));
+    h5::write_attribute(grp, "period_check_difference",
+                        run.period_checked ? run.period_check_difference : std::numeric_limits<double>::quiet_NaN());
+    h5::write_attribute(grp, "period_check_period",
+                        run.period_checked ? run.check.period : std::numeric_limits<double>::quiet_NaN());
+    h5::write_attribute(grp, "bond_strain_rate_drained", d.bond_strain_rate);
+    h5::write_attribute(grp, "bond_strain_rate_cyclic", c.bond_strain_rate);
+    h5::write_attribute(grp, "bonds_installed", static_cast<uint64_t>(run.bonds.installed));
+    h5::write_attribute(grp, "bonds_intact_start", static_cast<uint64_t>(d.bonds_before));
+    h5::write_attribute(grp, "bonds_intact_after_drained", static_cast<uint64_t>(d.bonds_after));
+    h5::write_attribute(grp, "bonds_intact_after_cyclic", static_cast<uint64_t>(c.bonds_after));
+    h5::write_attribute(grp, "mean_bond_width", run.bonds.mean_width);
+    h5::write_attribute(grp, "bond_reference_width", run.reference_width);
+    h5::write_attribute(grp, "mean_q_max", run.bonds.mean_q_max);
+    h5::write_attribute(grp, "mean_compressive_strength", run.bonds.mean_compressive_strength);
+    h5::write_attribute(grp, "void_ratio", run.consolidation.void_ratio);
+    h5::write_attribute(grp, "consolidation_steps", static_cast<int64_t>(run.consolidation.steps));
+    h5::write_attribute(grp, "drained_steps", static_cast<int64_t>(d.steps));
+    h5::write_attribute(grp, "cyclic_steps", static_cast<int64_t>(c.steps));
+  }
+}
+
+int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, const BiaxialParams& p) {
+  using namespace figures;
+  const double MPa = 1e-6, pct = 100.0;
+  Table drained, cyclic, cycles, summary;
+  Plot q_plot = make_plot("q_eps1.png", "Drained biaxial tests: deviator stress against axial strain", "axial strain eps_1 [%]",
+              "deviator q = sigma_1 - sigma_3 [MPa]", "");
+  Plot v_plot = make_plot("epsv_eps1.png", "Drained biaxial tests: volumetric (area) strain, compression positive",
+              "axial strain eps_1 [%]", "volumetric strain eps_v [%]", "");
+  Plot loop_plot = make_plot("loops.png", "Undrained cyclic tests: q - eps_1 loops (all cycles)", "axial strain eps_1 [%]",
+                 "deviator q [MPa]", "");
+  Plot du_plot = make_plot("pore_pressure.png", "Undrained cyclic tests: excess pore pressure at the end of each cycle",
+               "cycle", "excess pore pressure du = sigma'_3,0 - sigma'_3 [MPa]", "");
+  Plot ed_plot = make_plot("Ed_damping.png", "Cyclic E_d (Eq 11) and damping ratio (Eq 12) against MH saturation, mean of cycles 2-10",
+               "MH saturation S_MH [%]", "dynamic modulus E_d [MPa]", "damping ratio lambda_d [-]");
+  Plot s_plot = make_plot("strength.png", "Drained peak and residual deviator stress against MH saturation",
+              "MH saturation S_MH [%]", "deviator q [MPa]", "");
+  std::vector<double> sat, peak, resid, ed_mean, lam_mean, du_last;
+  int col = 0, ccol = 0, kcol = 0;
+  for (const auto& run : r.runs) {
+    const std::string n = saturation_group_name(run.saturation);
+    const std::string label = "S_MH = " + std::to_string(static_cast<int>(std::lround(100 * run.saturation))) + " %";
+    drained.add("eps_1_pct_" + n, scaled(run.drained.eps_1, pct));
+    drained.add("q_MPa_" + n, scaled(run.drained.q, MPa));
+    drained.add("eps_v_pct_" + n, scaled(run.drained.eps_v, pct));
+    drained.add("sigma_3_MPa_" + n, scaled(run.drained.sigma_3, MPa));
+    q_plot.series.push_back({"drained.csv", col + 1, col + 2, label, "lines lw 2"});
+    v_plot.series.push_back({"drained.csv", col + 1, col + 3, label, "lines lw 2"});
+    col += 4;
+    cyclic.add("time_s_" + n, run.cyclic.time);
+    cyclic.add("eps_1_pct_" + n, scaled(run.cyclic.eps_1, pct));
+    cyclic.add("q_MPa_" + n, scaled(run.cyclic.q, MPa));
+    cyclic.add("du_MPa_" + n, scaled(run.cyclic.excess_pore_pressure, MPa));
+    loop_plot.series.push_back({"cyclic.csv", ccol + 2, ccol + 3, label, "lines lw 1.5"});
+    ccol += 4;
+    std::vector<double> idx;
+    for (std::size_t k = 0; k < run.cyclic.loops.size(); ++k) idx.push_back(static_cast<double>(k + 1));
+    cycles.add("cycle_" + n, idx);
+    cycles.add("E_d_MPa_" + n, scaled(loop_field(run.cyclic.loops, &LoopMeasures::E_d), MPa));
+    cycles.add("damping_ratio_" + n, loop_field(run.cyclic.loops, &LoopMeasures::damping_ratio));
+    cycles.add("du_MPa_" + n, scaled(run.cyclic.cycle_excess_pore_pressure, MPa));
+    du_plot.series.push_back({"cycles.csv", kcol + 1, kcol + 4, label, "linespoints lw 2"});
+    kcol += 4;
+    sat.push_back(100 * run.saturation);
+    peak.push_back(run.drained.peak_q * MPa);
+    resid.push_back(run.drained.residual_q * MPa);
+    const bool bonded = run.saturation > 0;
+    ed_mean.push_back(bonded ? cycles_mean(run.cyclic.loops, &LoopMeasures::E_d) * MPa
+                             : std::numeric_limits<double>::quiet_NaN());
+    lam_mean.push_back(bonded ? cycles_mean(run.cyclic.loops, &LoopMeasures::damping_ratio)
+                              : std::numeric_limits<double>::quiet_NaN());
+    du_last.push_back(run.cyclic.cycle_excess_pore_pressure.empty()
+                          ? std::numeric_limits<double>::quiet_NaN()
+                          : run.cyclic.cycle_excess_pore_pressure.back() * MPa);
+  }
+  summary.add("saturation_pct", sat);
+  summary.add("peak_q_MPa", peak);
+  summary.add("residual_q_MPa", resid);
+  summary.add("E_d_MPa_cycles_2_10", ed_mean);
+  summary.add("damping_ratio_cycles_2_10", lam_mean);
+  summary.add("du_last_cycle_MPa", du_last);
+  ed_plot.series.push_back({"summary.csv", 1, 4, "E_d (left axis)", "linespoints lw 2 pt 7 ps 1.5"});
+  ed_plot.series.push_back({"summary.csv", 1, 5, "lambda_d (right axis)", "linespoints lw 2 pt 5 ps 1.5", true});
+  ed_plot.extra = {"set offsets graph 0.05, graph 0.05, graph 0.1, graph 0.1", "set y2range [0:*]"};
+  s_plot.series.push_back({"summary.csv", 1, 2, "peak q", "linespoints lw 2 pt 7 ps 1.5"});
+  s_plot.series.push_back({"summary.csv", 1, 3, "residual q (last " +
+                               std::to_string(static_cast<int>(std::lround(100 * p.residual_window))) + " % of strain)",
+                           "linespoints lw 2 pt 5 ps 1.5"});
+  s_plot.extra = {"set yrange [0:*]", "set offsets graph 0.05, graph 0.05, 0, 0"};
+  loop_plot.extra = {"set key inside left top"};
+  write_csv(folder + "/drained.csv", drained);
+  write_csv(folder + "/cyclic.csv", cyclic);
+  write_csv(folder + "/cycles.csv", cycles);
+  write_csv(folder + "/summary.csv", summary);
+  int rendered = 0;
+  for (const Plot* pl : {&q_plot, &v_plot, &loop_plot, &du_plot, &ed_plot, &s_plot}) {
+    std::string gp = pl->png.substr(0, pl->png.size() - 4) + ".gp";
+    write_gnuplot_script(folder + "/" + gp, *pl);
+    rendered += run_gnuplot(folder + "/" + gp) ? 1 : 0;
+  }
+  return rendered;
+}
+
+}  // namespace mhslide
