@@ -63,8 +63,8 @@ int main(int argc, char** argv) {
     ps.real("axial_strain_rate", p.axial_strain_rate, "1/s", "Axial strain rate (0 = from inertial_number)", 0, 1e4);
     ps.real("inertial_number", p.inertial_number, "-", "Inertial number eps_dot d50 sqrt(rho/sigma'_3) of the loading",
             1e-7, 1);
-    ps.real("test_local_damping", p.test_local_damping, "-", "Local damping during the tests (0 = contact dashpots only)",
-            0, 0.99);
+    ps.real("drained_local_damping", p.drained_local_damping, "-",
+            "Local damping during the drained test (0 = contact dashpots only)", 0, 0.99);
     ps.integer("drained_samples", p.drained_samples, "-", "Points of the drained curves", 10, 1000000);
     ps.real("residual_window", p.residual_window, "-", "Residual q: mean over the last this much axial strain", 1e-4, 0.5);
     // Undrained cyclic test.
@@ -73,6 +73,11 @@ int main(int argc, char** argv) {
     ps.real("time_compression", p.time_compression, "-", "Compressed period = 1/(frequency x time_compression)", 1e-6, 1e12);
     ps.integer("cycles", p.cycles, "-", "Load cycles of the cyclic test (cycles 2-10 are averaged)", 3, 100000);
     ps.integer("samples_per_cycle", p.samples_per_cycle, "-", "Points per loop", 16, 100000);
+    ps.real("cyclic_servo_alpha", p.cyclic_servo_alpha, "-", "alpha of the deviator servo of the cyclic test", 1e-5, 1.0);
+    ps.real("cyclic_servo_filter_steps", p.cyclic_servo_filter_steps, "steps",
+            "Time constant of the low-pass filter on the q the cyclic servo sees", 1, 1e7);
+    ps.real("cyclic_local_damping", p.cyclic_local_damping, "-",
+            "Local damping during the cyclic test (0 = the loops see only the contacts' own dissipation)", 0, 0.99);
     ps.real("period_check_factor", p.period_check_factor, "-", "The period check runs at this many times the period", 1.01,
             100);
     ps.integer("period_check_cycles", p.period_check_cycles, "-", "Cycles of the period check (0 = no check)", 0, 100000);
@@ -135,16 +140,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "calibrate-biaxial: %zu disks, %.0f s\n", rep.disks, rep.seconds);
     std::fprintf(stderr,
                  "  S[%%]  peak_q[MPa]  resid_q[MPa]  E_d[MPa]  lambda_d  du_end[MPa]  I_max     servo_err  "
-                 "LW-wall   area_err  bonds start->drained/cyclic\n");
+                 "LW-wall   area_err  bonds start->drained/cyclic   (E_d, lambda_d: mean of cycles 2-10; servo error and "
+                 "LW-wall: means over the samples)\n");
     for (const auto& run : rep.runs) {
       std::vector<double> ed, lam;
       for (const auto& l : run.cyclic.loops) { ed.push_back(l.E_d); lam.push_back(l.damping_ratio); }
-      std::fprintf(stderr, "  %4.0f  %11.4f  %12.4f  %8.1f  %8.4f  %11.4f  %.2e  %.2e  %.2e  %.2e  %zu -> %zu / %zu\n",
+      std::fprintf(stderr, "  %4.0f  %11.4f  %12.4f  %8.1f  %.3e  %11.4f  %.2e  %.2e  %.2e  %.2e  %zu -> %zu / %zu\n",
                    100 * run.saturation, run.drained.peak_q * 1e-6, run.drained.residual_q * 1e-6,
                    mean_of_range(ed, 1, 9) * 1e-6, mean_of_range(lam, 1, 9),
                    run.cyclic.cycle_excess_pore_pressure.empty() ? 0.0 : run.cyclic.cycle_excess_pore_pressure.back() * 1e-6,
-                   run.drained.inertial_number_max, run.drained.servo_error_max,
-                   std::max(run.drained.stress_agreement_max, run.cyclic.stress_agreement_max), run.cyclic.area_error_max,
+                   run.drained.inertial_number_max, run.drained.servo_error_mean,
+                   std::max(run.drained.stress_agreement_mean, run.cyclic.stress_agreement_mean), run.cyclic.area_error_max,
                    run.drained.bonds_before, run.drained.bonds_after, run.cyclic.bonds_after);
     }
     StateHeader h{"calibrate-biaxial", sys.time, 0.0, 1.0};

@@ -49,7 +49,8 @@ int main(int argc, char** argv) {
     ps.flag("magnus", p.coupling.magnus, "Magnus lift, C_M = 0.26 Gamma^0.45 (seed Eq 8-9)");
     ps.flag("magnus_low_re", p.coupling.magnus_params.low_re_branch, "Magnus C_M = 2 Gamma below Re = 1");
     ps.choice("force_mapping", mapping, "2D/3D force mapping (PHYSICS.md 6)", {"sphere-to-disk", "conservative"});
-    ps.integer("porosity_subsample", p.coupling.subsample, "-", "n x n points per disk for the porosity", 1, 64);
+    ps.flag("exact_porosity", p.coupling.exact_porosity, "Porosity from exact disk-cell overlap areas (else the subsample)");
+    ps.integer("porosity_subsample", p.coupling.subsample, "-", "n x n points per disk for the subsampled porosity", 1, 64);
     ps.real("fluid_x0", p.fluid_params.x0, "m", "Left edge of the fluid domain (model)", -1e4, 1e4);
     ps.real("fluid_y0", p.fluid_params.y0, "m", "Bottom of the fluid domain (model)", -1e4, 1e4);
     ps.real("fluid_width", p.fluid_params.width, "m", "Width of the fluid domain (the study: 7 m)", 1e-6, 1e4);
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
     Coupling coupling;
     coupling.params = p.coupling;
     if (p.fluid) {
+      p.fluid_params.threads = ctx.threads;
       fluid.initialize(p.fluid_params, norm(sys.gravity));
       if (in.header.stage == "shake-couple" && read_fluid_state(ctx.in_path, fluid))
         log_info("shake-couple: the fluid continues from the input's /fluid");

@@ -44,6 +44,22 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
       mine[c0] += kPi * r * r;
       continue;
     }
+    if (params.exact_porosity) {
+      // Exact overlap with each cell the bounding square touches (inclusion-exclusion of the
+      // disk's quadrant areas at the grid lines). A subsample would move area between cells in
+      // jumps, which the slightly compressible fluid turns into MPa pressure pulses.
+      const FluidState& fs = fluid.state;
+      const long ix0 = std::max(0L, static_cast<long>(std::floor((p.x[i] - r - fs.x0) / fs.dx)));
+      const long ix1 = std::min(fs.nx - 1, static_cast<long>(std::floor((p.x[i] + r - fs.x0) / fs.dx)));
+      const long iy0 = std::max(0L, static_cast<long>(std::floor((p.y[i] - r - fs.y0) / fs.dy)));
+      const long iy1 = std::min(fs.ny - 1, static_cast<long>(std::floor((p.y[i] + r - fs.y0) / fs.dy)));
+      for (long iy = iy0; iy <= iy1; ++iy)
+        for (long ix = ix0; ix <= ix1; ++ix) {
+          const double x0c = fs.x0 + ix * fs.dx, y0c = fs.y0 + iy * fs.dy;
+          mine[fs.cell(ix, iy)] += disk_rectangle_overlap(p.x[i], p.y[i], r, x0c, x0c + fs.dx, y0c, y0c + fs.dy);
+        }
+      continue;
+    }
     // Otherwise n x n points over the bounding square; the disk's area is split over the points
     // inside it.
     long inside = 0;
@@ -103,8 +119,12 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
     sum_kvx[c] += k * vs * p.vx[i];
     sum_kvy[c] += k * vs * p.vy[i];
   }
+  // The conservative mapping gives the disks the sphere forces themselves, so the fluid's reaction
+  // must be their sum over the cell's volume, beta = sum k_i V_i / V_cell (docs/fluid.md); the
+  // sphere_to_disk default keeps Model A's f_pf = (1 - eps_3D) sum F_i / sum V_i (PHYSICS.md 6).
+  const bool conservative = params.mapping == ForceMapping::conservative;
   for (std::size_t c = 0; c < nc; ++c) {
-    s.beta[c] = sum_v[c] > 0 ? (1.0 - s.eps[c]) * sum_kv[c] / sum_v[c] : 0.0;
+    s.beta[c] = sum_v[c] > 0 ? (conservative ? sum_kv[c] / cell_area : (1.0 - s.eps[c]) * sum_kv[c] / sum_v[c]) : 0.0;
     s.vbar_x[c] = sum_kv[c] > 0 ? sum_kvx[c] / sum_kv[c] : 0.0;
     s.vbar_y[c] = sum_kv[c] > 0 ? sum_kvy[c] / sum_kv[c] : 0.0;
   }
@@ -178,10 +198,14 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
       sum_v[c] += th[2 * ncell + c];
     }
   }
-  // Model A reaction of the explicit forces: f = (1 - eps) sum F_i / sum V_i (the drag part is in beta).
+  // Model A reaction of the explicit forces: f = (1 - eps) sum F_i / sum V_i (the drag part is in beta);
+  // with the conservative mapping the disks' own forces over the cell volume, sum F_i / V_cell.
+  const bool conservative = params.mapping == ForceMapping::conservative;
+  const double cell_volume = s.dx * s.dy;
   for (std::size_t c = 0; c < s.p.size(); ++c) {
-    s.fx_extra[c] = sum_v[c] > 0 ? (1.0 - s.eps[c]) * mag_x[c] / sum_v[c] : 0.0;
-    s.fy_extra[c] = sum_v[c] > 0 ? (1.0 - s.eps[c]) * mag_y[c] / sum_v[c] : 0.0;
+    const double f = sum_v[c] > 0 ? (conservative ? 1.0 / cell_volume : (1.0 - s.eps[c]) / sum_v[c]) : 0.0;
+    s.fx_extra[c] = f * mag_x[c];
+    s.fy_extra[c] = f * mag_y[c];
   }
   report.magnus_max_ratio = max_ratio;
   report.magnus_fraction_above_005 = counted ? static_cast<double>(above) / counted : 0.0;

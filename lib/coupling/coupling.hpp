@@ -24,7 +24,8 @@ struct CouplingParams {
   bool magnus = true;
   MagnusParams magnus_params;
   ForceMapping mapping = ForceMapping::sphere_to_disk;
-  long subsample = 4;  // n x n points per disk for the porosity
+  bool exact_porosity = true;  // exact disk-cell overlap areas; false: the n x n subsample
+  long subsample = 4;  // n x n points per disk for the subsampled porosity
 };
 
 struct CouplingReport {

@@ -1,14 +1,40 @@
 #pragma once
 // Porosity of disks read as fictitious spheres (PHYSICS.md section 5): the 2D solid fraction per
-// cell from disk areas (each disk's area split over the cells by an n x n subsample of its
-// bounding square), then the Xu & Yu (1997) / Hoomans (1996) mapping
+// cell from the exact disk-cell overlap areas (or an n x n subsample of each disk's bounding
+// square, an option), then the Xu & Yu (1997) / Hoomans (1996) mapping
 //   eps_3D = 1 - (2/sqrt(pi sqrt 3)) (1 - eps_2D)^{3/2}
 // which maps hexagonal close packing in 2D (0.9069 solid) to fcc in 3D (0.7405 solid).
+#include <algorithm>
 #include <cmath>
 
 namespace mhslide {
 
-inline constexpr double kXuYuCoefficient = 0.857398;  // 2/sqrt(pi sqrt(3))
+inline const double kXuYuCoefficient = 2.0 / std::sqrt(3.14159265358979323846 * std::sqrt(3.0));  // 0.857383
+
+// Area of the disk of radius r centred at the origin inside the quadrant {X <= x, Y <= y}:
+//   A = int_{-r}^{x} [clamp(y, -h, h) + h] dt,  h(t) = sqrt(r^2 - t^2),
+// in closed form with H(t) = (t h(t) + r^2 asin(t/r))/2, the antiderivative of h.
+inline double disk_quadrant_area(double r, double x, double y) {
+  if (x <= -r || y <= -r) return 0.0;
+  const double xc = std::min(x, r);
+  auto H = [r](double t) {
+    t = std::clamp(t, -r, r);
+    return 0.5 * (t * std::sqrt(std::max(0.0, r * r - t * t)) + r * r * std::asin(t / r));
+  };
+  const double h_left = H(-r);
+  const double full = H(xc) - h_left;  // int h over [-r, xc]
+  if (y >= r) return 2.0 * full;
+  const double s = std::sqrt(std::max(0.0, r * r - y * y));  // |t| < s: the chord at height y cuts the disk
+  const double inner = std::max(0.0, std::min(s, xc) + s);     // length of [-s, s] within [-r, xc]
+  const double outer = (H(std::min(-s, xc)) - h_left) + (xc > s ? H(xc) - H(s) : 0.0);
+  return full + y * inner + (y > 0 ? outer : -outer);
+}
+
+// Exact area of the disk (cx, cy, r) inside the rectangle [x0, x1] x [y0, y1].
+inline double disk_rectangle_overlap(double cx, double cy, double r, double x0, double x1, double y0, double y1) {
+  return disk_quadrant_area(r, x1 - cx, y1 - cy) - disk_quadrant_area(r, x0 - cx, y1 - cy) -
+         disk_quadrant_area(r, x1 - cx, y0 - cy) + disk_quadrant_area(r, x0 - cx, y0 - cy);
+}
 
 inline double porosity_3d_from_2d(double eps_2d) {
   const double solid = std::max(0.0, 1.0 - eps_2d);

@@ -6,6 +6,10 @@
 #include <algorithm>
 #include <cmath>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include "core/error.hpp"
 #include "fluid/pressure_solver.hpp"
 
@@ -137,6 +141,14 @@ void Fluid::step(double dt) {
   const long nx = s.nx, ny = s.ny;
   const double dx = s.dx, dy = s.dy, mu = params.properties.viscosity, g = s.gravity, K = params.bulk_modulus;
   const std::size_t nc = static_cast<std::size_t>(nx * ny);
+  // Threads: the fluid's own count, fewer on small grids (a parallel region costs more than a
+  // small grid's loop; measured on the tests' 91-cell grid).
+  int nt = params.threads > 0 ? static_cast<int>(params.threads) : 1;
+#ifdef _OPENMP
+  if (params.threads <= 0) nt = omp_get_max_threads();
+#endif
+  nt = static_cast<int>(std::max<long>(1, std::min<long>(nt, static_cast<long>(nc) / std::max<long>(1, params.min_cells_per_thread))));
+  system_.threads = nt;
   // The hydrostatic profile per row (it depends on y only).
   auto& w = work_;  // work arrays kept between steps (no allocation or page faults per step)
   std::vector<double>& rho_h = w.rho_h; rho_h.resize(ny);
@@ -144,7 +156,7 @@ void Fluid::step(double dt) {
   for (long j = 0; j < ny; ++j) { rho_h[j] = hydrostatic_density(s.cell_y(j)); p_h[j] = hydrostatic_pressure(s.cell_y(j)); }
   // Density departure from the hydrostatic profile, per cell (exactly 0 at rest).
   std::vector<double>& drho = w.drho; drho.resize(nc);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i < nx; ++i) drho[s.cell(i, j)] = s.rho[s.cell(i, j)] - rho_h[j];
   auto cellv = [&](const std::vector<double>& f, long i, long j) { return f[s.cell(std::clamp(i, 0L, nx - 1), std::clamp(j, 0L, ny - 1))]; };
@@ -162,14 +174,14 @@ void Fluid::step(double dt) {
   for (auto* v : {&w.ey, &w.ry, &w.by, &w.vby, &w.fyy, &w.dry, &w.vs, &w.Dv}) v->resize(nvy);
   auto &ex = w.ex, &rx = w.rx, &bx = w.bx, &vbx = w.vbx, &fxx = w.fxx;
   auto &ey = w.ey, &ry = w.ry, &by = w.by, &vby = w.vby, &fyy = w.fyy, &dry = w.dry;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i <= nx; ++i) {
       const std::size_t f = s.uface(i, j);
       ex[f] = xface_avg(s.eps, i, j); rx[f] = xface_avg(s.rho, i, j); bx[f] = xface_avg(s.beta, i, j);
       vbx[f] = xface_avg(s.vbar_x, i, j); fxx[f] = xface_avg(s.fx_extra, i, j);
     }
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j <= ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const std::size_t f = s.vface(i, j);
@@ -185,7 +197,7 @@ void Fluid::step(double dt) {
 
   // 1-2. Predictor and 3. implicit drag on x-faces.
   auto &us = w.us, &vs = w.vs, &Du = w.Du, &Dv = w.Dv;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i <= nx; ++i) {
       const std::size_t fi = s.uface(i, j);
@@ -210,7 +222,7 @@ void Fluid::step(double dt) {
       Du[fi] = dt * e / (e * r + dt * b);
     }
   // y-faces, with the buoyancy of the density departure.
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j <= ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const std::size_t fj = s.vface(i, j);
@@ -240,7 +252,7 @@ void Fluid::step(double dt) {
   system_.resize(nx, ny);
   std::vector<double>& rhs = w.rhs;
   rhs.resize(nc);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const std::size_t c = s.cell(i, j);
@@ -302,7 +314,7 @@ void Fluid::step(double dt) {
   mass_old *= dx * dy;
   (void)mass0;
   s.last_mass_residual = std::fabs(mass_lin - mass_old - dt * inflow) / std::max(mass_old, 1e-300);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const std::size_t c = s.cell(i, j);

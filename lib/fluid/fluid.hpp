@@ -28,6 +28,8 @@ struct FluidParams {
   double porosity_floor = 0.25;      // eps_3D floor, hits counted
   double solver_tolerance = 1e-10;   // relative residual of the pressure equation
   long solver_max_iterations = 2000;
+  long threads = 0;                  // OpenMP threads of the fluid loops (0: OpenMP default)
+  long min_cells_per_thread = 10000; // smaller grids use fewer threads
   // Seepage: an imposed excess pressure on the bottom boundary (Pa; 0 = static on all sides).
   double bottom_excess_pressure = 0.0;
 };

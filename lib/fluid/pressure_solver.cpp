@@ -8,7 +8,7 @@ namespace {
 // y = A x
 void apply(const FivePointSystem& A, const std::vector<double>& x, std::vector<double>& y) {
   const long nx = A.nx, ny = A.ny;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(A.threads) schedule(static)
   for (long j = 0; j < ny; ++j)
     for (long i = 0; i < nx; ++i) {
       const long c = j * nx + i;
@@ -33,7 +33,7 @@ SolveResult solve_five_point_cg(const FivePointSystem& A, const std::vector<doub
   p.resize(n);
   q.resize(n);
   double bb = 0, rz = 0;
-#pragma omp parallel for schedule(static) reduction(+ : bb, rz)
+#pragma omp parallel for num_threads(A.threads) schedule(static) reduction(+ : bb, rz)
   for (long c = 0; c < n; ++c) {
     z[c] = r[c] / A.diag[c];
     p[c] = z[c];
@@ -46,12 +46,12 @@ SolveResult solve_five_point_cg(const FivePointSystem& A, const std::vector<doub
   for (long it = 0; it < max_iterations; ++it) {
     apply(A, p, q);
     double pq = 0;
-#pragma omp parallel for schedule(static) reduction(+ : pq)
+#pragma omp parallel for num_threads(A.threads) schedule(static) reduction(+ : pq)
     for (long c = 0; c < n; ++c) pq += p[c] * q[c];
     const double alpha = rz / pq;
     double rz_new = 0;
     rr = 0;
-#pragma omp parallel for schedule(static) reduction(+ : rz_new, rr)
+#pragma omp parallel for num_threads(A.threads) schedule(static) reduction(+ : rz_new, rr)
     for (long c = 0; c < n; ++c) {
       x[c] += alpha * p[c];
       r[c] -= alpha * q[c];
@@ -63,7 +63,7 @@ SolveResult solve_five_point_cg(const FivePointSystem& A, const std::vector<doub
     if (rr <= stop) break;
     const double beta = rz_new / rz;
     rz = rz_new;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for num_threads(A.threads) schedule(static)
     for (long c = 0; c < n; ++c) p[c] = z[c] + beta * p[c];
   }
   res.relative_residual = std::sqrt(rr / bb);

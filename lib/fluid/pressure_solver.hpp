@@ -9,6 +9,7 @@ namespace mhslide {
 
 struct FivePointSystem {
   long nx = 0, ny = 0;
+  int threads = 1;  // OpenMP threads of the solver's loops
   std::vector<double> diag, west, east, south, north;  // per cell, y-major
   mutable std::vector<double> r, z, p, q;              // the solver's work arrays
   void resize(long nx_, long ny_) {

@@ -57,7 +57,11 @@ int DemSystem::threads() const {
 #else
   t = 1;
 #endif
-  return std::max(1, t);
+  // A thread needs enough disks to pay for the parallel regions of a step (three per step):
+  // below min_particles_per_thread disks each, fewer threads are used (measured: 1,100 disks on
+  // two threads of this machine run slower than on one).
+  const long by_size = std::max<long>(1, static_cast<long>(particles.size()) / std::max<long>(1, settings.min_particles_per_thread));
+  return static_cast<int>(std::max<long>(1, std::min<long>(t, by_size)));
 }
 
 double DemSystem::critical_time_step() const {

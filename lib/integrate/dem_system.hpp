@@ -35,6 +35,7 @@ struct DemSettings {
   double max_speed = 1e3;          // m/s: above it the run stops (RunError)
   bool sort_particles = true;      // reorder by cell at rebuilds (cache locality)
   int threads = 0;                 // 0 = OpenMP default
+  long min_particles_per_thread = 4000;  // smaller scenes use fewer threads
   // Accumulate the Love-Weber sum of branch vector x contact force at every force evaluation
   // (DemSystem::contact_stress_sum); off unless a stage measures stress.
   bool accumulate_stress = false;

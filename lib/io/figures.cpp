@@ -70,13 +70,18 @@ void write_csv(const std::string& path, const Table& t) {
   if (!f) throw InputError("writing " + path + " failed (disk full?)");
 }
 
-std::string gnuplot_script(const Plot& p) {
-  std::ostringstream s;
-  s << "# gnuplot script written by mhslide; run `gnuplot " << "<this file>` in this folder.\n";
-  s << "set terminal pngcairo size " << p.width << "," << p.height << " enhanced font 'Sans,11'\n";
-  s << "set output " << quote(p.png) << "\n";
+namespace {
+
+void header(std::ostringstream& s, const std::string& png, int width, int height) {
+  s << "# gnuplot script written by mhslide; run `gnuplot <this file>` in this folder.\n";
+  s << "set terminal pngcairo size " << width << "," << height << " enhanced font 'Sans,11'\n";
+  s << "set output " << quote(png) << "\n";
   s << "set datafile separator ','\n";
   s << "set key autotitle columnhead\n";
+}
+
+// The settings and the plot command of one plot (or panel); settings are reset afterwards.
+void body(std::ostringstream& s, const Plot& p) {
   s << "set grid\n";
   s << "set key outside right top\n";
   if (!p.title.empty()) s << "set title " << quote(p.title) << "\n";
@@ -97,7 +102,34 @@ std::string gnuplot_script(const Plot& p) {
       << ser.style << " title " << quote(ser.title);
   }
   s << "\n";
+  s << "reset\nset datafile separator ','\nset key autotitle columnhead\n";
+}
+
+}  // namespace
+
+std::string gnuplot_script(const Plot& p) {
+  std::ostringstream s;
+  header(s, p.png, p.width, p.height);
+  body(s, p);
   return s.str();
+}
+
+std::string gnuplot_script(const Multiplot& m) {
+  std::ostringstream s;
+  header(s, m.png, m.width, m.height);
+  s << "set multiplot layout " << m.rows << "," << m.cols;
+  if (!m.title.empty()) s << " title " << quote(m.title) << " font 'Sans,13'";
+  s << "\n";
+  for (const auto& p : m.panels) body(s, p);
+  s << "unset multiplot\n";
+  return s.str();
+}
+
+void write_gnuplot_script(const std::string& path, const Multiplot& m) {
+  std::ofstream f(path);
+  if (!f) throw InputError("cannot write " + path + ": check that the folder exists and is writable");
+  f << gnuplot_script(m);
+  if (!f) throw InputError("writing " + path + " failed (disk full?)");
 }
 
 void write_gnuplot_script(const std::string& path, const Plot& p) {

@@ -40,10 +40,21 @@ struct Plot {
   std::vector<std::string> extra; // further gnuplot commands placed before `plot`
 };
 
-// The gnuplot script text of a plot (pngcairo terminal, CSV with a header line).
+// Several plots on one page (gnuplot multiplot), rows x cols panels; each panel's png is ignored.
+struct Multiplot {
+  std::string png, title;
+  int rows = 1, cols = 1;
+  int width = 1200, height = 900;
+  std::vector<Plot> panels;
+};
+
+// The gnuplot script text of a plot (pngcairo terminal, CSV with a header line). Labels use
+// gnuplot's enhanced text: x_1 is a subscript, x_{MH} a longer one; write "\\_" for an underscore.
 std::string gnuplot_script(const Plot& p);
+std::string gnuplot_script(const Multiplot& m);
 // Writes the script to path.
 void write_gnuplot_script(const std::string& path, const Plot& p);
+void write_gnuplot_script(const std::string& path, const Multiplot& m);
 // True if `gnuplot` runs (looked up on the PATH once).
 bool gnuplot_available();
 // Runs `gnuplot <script>` inside the script's folder; returns true if it succeeded (output and

@@ -104,7 +104,11 @@ std::vector<double> parse_saturation_list(const std::string& text) {
       s.erase(0, s.find_first_not_of(ws));
       const auto e = s.find_last_not_of(ws);
       s = e == std::string::npos ? std::string() : s.substr(0, e + 1);
-      if (!s.empty() && s.back() == '%') s.pop_back();
+      if (!s.empty() && s.back() == '%') {
+        s.pop_back();
+        const auto f = s.find_last_not_of(ws);
+        s = f == std::string::npos ? std::string() : s.substr(0, f + 1);
+      }
       return s;
     };
     item = strip(item);
@@ -335,6 +339,18 @@ struct StressMean {
   double extra_mean() const { return n ? extra / n : 0.0; }
 };
 
+// Mean, 95th percentile and maximum of v (zeros if empty).
+void summarize(std::vector<double> v, double& mean, double& p95, double& max) {
+  mean = p95 = max = 0.0;
+  if (v.empty()) return;
+  double s = 0;
+  for (double x : v) s += x;
+  mean = s / static_cast<double>(v.size());
+  std::sort(v.begin(), v.end());
+  max = v.back();
+  p95 = v[std::min(v.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1)];
+}
+
 double relative(double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); }
 
 // |Love-Weber - wall|/wall of the worse of sigma_1 and sigma_3; the denominator is floored at a
@@ -358,6 +374,33 @@ double solid_area(const ParticleStore& p) {
 }
 
 }  // namespace
+
+std::size_t quiet_rattlers(DemSystem& sys) {
+  auto& p = sys.particles;
+  const auto& c = sys.contacts;
+  std::vector<uint8_t> touching(p.size(), 0);
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i) {
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e) {
+      const uint32_t j = c.partner[e];
+      const double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i], rs = p.radius[i] + p.radius[j];
+      const int32_t b = c.history[e].bond;
+      if (dx * dx + dy * dy < rs * rs || (b >= 0 && sys.bonds[b].kind != kUnbonded)) touching[i] = touching[j] = 1;
+    }
+    for (uint32_t e = c.wall_start[i]; e < c.wall_start[i + 1]; ++e) {
+      const Wall& w = sys.walls[c.wall_id[e]];
+      const Vec2 q = closest_point_on_segment(w.a, w.b, {p.x[i], p.y[i]});
+      const double dx = q.x - p.x[i], dy = q.y - p.y[i];
+      if (dx * dx + dy * dy < p.radius[i] * p.radius[i]) touching[i] = 1;
+    }
+  }
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (!touching[i]) {
+      p.vx[i] = p.vy[i] = p.omega[i] = 0.0;
+      ++n;
+    }
+  return n;
+}
 
 // ---- Procedures ---------------------------------------------------------------------------------
 
@@ -406,10 +449,11 @@ ConsolidationResult consolidate_isotropic(DemSystem& sys, double target, const B
     prog.update(sys.time - t0, extra);
   }
   set_wall_speeds(sys, 0.0, 0.0);
+  res.rattlers = quiet_rattlers(sys);
   res.void_ratio = specimen_void_ratio(sys);
   char extra[160];
-  std::snprintf(extra, sizeof extra, "%ld steps, sigma_1 %.4g, sigma_3 %.4g Pa, e = %.4f", res.steps, res.sigma_1,
-                res.sigma_3, res.void_ratio);
+  std::snprintf(extra, sizeof extra, "%ld steps, sigma_1 %.4g, sigma_3 %.4g Pa, e = %.4f, %zu rattlers stopped",
+                res.steps, res.sigma_1, res.sigma_3, res.void_ratio, res.rattlers);
   prog.finish(extra);
   return res;
 }
@@ -423,7 +467,7 @@ void set_mh_bond_rate(DemSystem& sys, const BiaxialParams& p, double rate) {
 DrainedResult run_drained_test(DemSystem& sys, const BiaxialParams& p, const std::string& label) {
   const auto t_start = std::chrono::steady_clock::now();
   DrainedResult r;
-  sys.settings.local_damping = p.test_local_damping;
+  sys.settings.local_damping = p.drained_local_damping;
   const double dt = sys.dt();
   const BiaxialStress s0 = biaxial_stress(sys);
   const double H0 = s0.height, W0 = s0.width, A0 = H0 * W0;
@@ -496,18 +540,21 @@ DrainedResult run_drained_test(DemSystem& sys, const BiaxialParams& p, const std
   for (std::size_t k = 0; k < r.q.size(); ++k)
     if (r.eps_1[k] >= eps_end - p.residual_window) { sres += r.q[k]; nres += 1; }
   r.residual_q = nres > 0 ? sres / nres : r.q.back();
-  double sa = 0, se = 0;
-  std::size_t n = 0;
+  std::vector<double> ags, ers;
   for (std::size_t k = 1; k < r.q.size(); ++k) {
     BiaxialStress a;
     a.sigma_1 = r.sigma_1[k]; a.sigma_3 = r.sigma_3[k]; a.sigma_1_lw = r.sigma_1_lw[k]; a.sigma_3_lw = r.sigma_3_lw[k];
     const double ag = stress_agreement(a, p.confining_stress), er = relative(r.sigma_3[k], p.confining_stress);
-    r.stress_agreement_max = std::max(r.stress_agreement_max, ag);
-    r.servo_error_max = std::max(r.servo_error_max, er);
+    ags.push_back(ag);
+    ers.push_back(er);
     r.inertial_number_max = std::max(r.inertial_number_max, r.inertial_number[k]);
-    sa += ag; se += er; ++n;
+    if (k <= ipk) {
+      r.stress_agreement_prepeak = std::max(r.stress_agreement_prepeak, ag);
+      r.servo_error_prepeak = std::max(r.servo_error_prepeak, er);
+    }
   }
-  if (n) { r.stress_agreement_mean = sa / n; r.servo_error_mean = se / n; }
+  summarize(ags, r.stress_agreement_mean, r.stress_agreement_p95, r.stress_agreement_max);
+  summarize(ers, r.servo_error_mean, r.servo_error_p95, r.servo_error_max);
   const double q0 = r.q.front();
   for (std::size_t k = 1; k < r.q.size(); ++k)
     if (r.q[k] - q0 >= p.cyclic_amplitude && r.eps_1[k] > 0) {
@@ -523,10 +570,10 @@ DrainedResult run_drained_test(DemSystem& sys, const BiaxialParams& p, const std
 }
 
 CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double period, long cycles,
-                             const std::string& label) {
+                             double feedforward_modulus, const std::string& label) {
   const auto t_start = std::chrono::steady_clock::now();
   CyclicResult r;
-  sys.settings.local_damping = p.test_local_damping;
+  sys.settings.local_damping = p.cyclic_local_damping;
   const double dt = sys.dt();
   const BiaxialStress s0 = biaxial_stress(sys);
   const double H0 = s0.height, W0 = s0.width, A0 = H0 * W0;
@@ -537,9 +584,19 @@ CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double peri
   r.period = static_cast<double>(per_cycle) * dt;
   const double qa = p.cyclic_amplitude, omega = 2.0 * kPi / r.period;
   r.bonds_before = sys.intact_bonds(kMhBond);
-  PairServo axial(p.servo, sys);
+  // The deviator servo is gentle (cyclic_servo_alpha) and acts on the wall q filtered over
+  // cyclic_servo_filter_steps; a feed-forward wall speed, the one an elastic specimen of modulus
+  // feedforward_modulus needs to follow q(t), does most of the work. A stiff servo on the raw wall
+  // reaction makes the walls jitter, and the dashpot work of that jitter shows up as loop area.
+  ServoParams sp = p.servo;
+  sp.alpha = p.cyclic_servo_alpha;
+  PairServo axial(sp, sys);
+  const double filter = 1.0 / std::max(1.0, p.cyclic_servo_filter_steps);
+  double q_filtered = s0.q();
+  double ff_old = feedforward_modulus, ff_switch_time = 0.0, ff_modulus_now = feedforward_modulus;
   WallContacts nc = count_wall_contacts(sys);
   StressMean acc;
+  std::vector<double> ags;
   auto record = [&](double t, const BiaxialStress& a, double q_target) {
     r.time.push_back(t);
     r.eps_1.push_back((H0 - a.height) / H0);
@@ -548,11 +605,7 @@ CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double peri
     r.q_target.push_back(q_target);
     r.sigma_3.push_back(a.sigma_3);
     r.excess_pore_pressure.push_back(r.sigma_3_initial - a.sigma_3);
-    {
-      const double ag = stress_agreement(a, p.confining_stress);
-      r.stress_agreement_max = std::max(r.stress_agreement_max, ag);
-      r.stress_agreement_mean += ag;
-    }
+    ags.push_back(stress_agreement(a, p.confining_stress));
   };
   record(0.0, s0, r.q_initial);
   Progress prog(label, static_cast<double>(cycles) * r.period);
@@ -563,7 +616,18 @@ CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double peri
     const BiaxialStress s = biaxial_stress(sys);
     const double t_next = static_cast<double>(steps + 1) * dt;
     const double q_target = r.q_initial + qa * std::sin(omega * t_next);
-    const double va = axial(s.q() - q_target, s.width, nc.axial());
+    q_filtered += filter * (s.q() - q_filtered);
+    // The feed-forward speed is ramped in over the first 5 % of the period: a wall speed switched
+    // on at once would send an elastic wave through the specimen.
+    // A new modulus (measured on the cycle just ended) is blended in over 10 % of the next period,
+    // for the same reason.
+    const double ramp = std::min(1.0, t_next / (0.05 * r.period));
+    const double blend = std::min(1.0, (t_next - ff_switch_time) / (0.1 * r.period));
+    const double ff_modulus = ff_old + (feedforward_modulus - ff_old) * blend;
+    ff_modulus_now = ff_modulus;
+    const double v_ff = ff_modulus > 0 ? -0.5 * H0 * qa * omega * std::cos(omega * t_next) / ff_modulus * ramp : 0.0;
+    const double va = std::clamp(v_ff + axial(q_filtered - q_target, s.width, nc.axial()), -p.servo.max_speed,
+                                 p.servo.max_speed);
     // Constant area: the lateral walls go where W H = A_0 after this step's axial motion.
     const double h_next = s.height + 2.0 * va * dt;
     const double vl = 0.5 * (A0 / h_next - s.width) / dt;
@@ -582,6 +646,12 @@ CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double peri
       const std::size_t a = c * static_cast<std::size_t>(p.samples_per_cycle), b = a + p.samples_per_cycle;
       std::vector<double> e(r.eps_1.begin() + a, r.eps_1.begin() + b + 1), q(r.q.begin() + a, r.q.begin() + b + 1);
       r.loops.push_back(loop_measures(e, q));
+      // The feed-forward follows the specimen: the modulus of the cycle just measured.
+      if (std::isfinite(r.loops.back().E_d) && r.loops.back().E_d > 0) {
+        ff_old = ff_modulus_now;
+        feedforward_modulus = r.loops.back().E_d;
+        ff_switch_time = static_cast<double>(steps) * dt;
+      }
       r.cycle_excess_pore_pressure.push_back(r.excess_pore_pressure.back());
       char extra[200];
       std::snprintf(extra, sizeof extra, "cycle %zu: E_d %.4g Pa, lambda_d %.4f, du %.4g Pa", c + 1, r.loops.back().E_d,
@@ -600,7 +670,7 @@ CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double peri
   set_wall_speeds(sys, 0.0, 0.0);
   r.steps = steps;
   r.bonds_after = sys.intact_bonds(kMhBond);
-  if (r.time.size() > 1) r.stress_agreement_mean /= static_cast<double>(r.time.size());
+  summarize(ags, r.stress_agreement_mean, r.stress_agreement_p95, r.stress_agreement_max);
   // Elastic wave crossings of the specimen height per period, with the wave speed sqrt(E_d/rho_bulk).
   std::vector<double> ed;
   for (const auto& l : r.loops) ed.push_back(l.E_d);
@@ -675,13 +745,14 @@ BiaxialReport run_biaxial(DemSystem& sys, const BiaxialParams& p) {
     {
       DemSystem c = spec;
       set_mh_bond_rate(c, p, rate);
-      run.cyclic = run_cyclic_test(c, p, period, p.cycles, name + ": undrained cyclic");
+      run.cyclic = run_cyclic_test(c, p, period, p.cycles, run.drained.modulus_at_amplitude, name + ": undrained cyclic");
       run.cyclic.bond_strain_rate = rate;
     }
     if (p.period_check_cycles >= 2 && std::fabs(S - check_s) < 1e-12 && !run.cyclic.liquefied) {
       DemSystem c = spec;
       set_mh_bond_rate(c, p, rate);
       run.check = run_cyclic_test(c, p, period * p.period_check_factor, p.period_check_cycles,
+                                  run.drained.modulus_at_amplitude,
                                   name + ": cyclic period check");
       run.check.bond_strain_rate = rate;
       std::vector<double> e_main, e_check;
@@ -691,10 +762,16 @@ BiaxialReport run_biaxial(DemSystem& sys, const BiaxialParams& p) {
       const double a = mean_of_range(e_main, 1, last), b = mean_of_range(e_check, 1, last);
       run.period_checked = std::isfinite(a) && std::isfinite(b);
       run.period_check_difference = run.period_checked ? std::fabs(b - a) / std::fabs(a) : 0.0;
-      char line[200];
-      std::snprintf(line, sizeof line, "%s: period check: E_d %.4g Pa (T = %.4g s) vs %.4g Pa (T = %.4g s): %.2f %%%s",
+      std::vector<double> l_main, l_check;
+      for (const auto& l : run.cyclic.loops) l_main.push_back(l.damping_ratio);
+      for (const auto& l : run.check.loops) l_check.push_back(l.damping_ratio);
+      run.period_check_damping_ratio = mean_of_range(l_check, 1, last) / mean_of_range(l_main, 1, last);
+      char line[300];
+      std::snprintf(line, sizeof line,
+                    "%s: period check: E_d %.4g Pa (T = %.4g s) vs %.4g Pa (T = %.4g s): %.2f %%%s; lambda_d ratio %.3f",
                     name.c_str(), a, run.cyclic.period, b, run.check.period, 100 * run.period_check_difference,
-                    run.period_check_difference > 0.05 ? " (above 5 %: raise time_compression's period)" : "");
+                    run.period_check_difference > 0.05 ? " (above 5 %: lower time_compression)" : "",
+                    run.period_check_damping_ratio);
       log_info(line);
     }
     rep.runs.push_back(std::move(run));
@@ -726,6 +803,12 @@ figures::Plot make_plot(const std::string& png, const std::string& title, const 
   p.ylabel = ylabel;
   p.y2label = y2label;
   return p;
+}
+
+std::string fmt_mpa(double pa) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g MPa", pa * 1e-6);
+  return b;
 }
 
 std::vector<double> scaled(const std::vector<double>& v, double k) {
@@ -790,13 +873,18 @@ void write_biaxial_results(hid_t file, const BiaxialReport& r, const BiaxialPara
     h5::write_attribute(grp, "inertial_number", d.inertial_number_max);
     h5::write_attribute(grp, "axial_strain_rate", d.strain_rate);
     h5::write_attribute(grp, "eps_at_peak", d.eps_at_peak);
-    h5::write_attribute(grp, "stress_agreement", std::max(d.stress_agreement_max, c.stress_agreement_max));
-    h5::write_attribute(grp, "stress_agreement_drained", d.stress_agreement_max);
+    h5::write_attribute(grp, "stress_agreement", std::max(d.stress_agreement_mean, c.stress_agreement_mean));
     h5::write_attribute(grp, "stress_agreement_drained_mean", d.stress_agreement_mean);
-    h5::write_attribute(grp, "stress_agreement_cyclic", c.stress_agreement_max);
+    h5::write_attribute(grp, "stress_agreement_drained_p95", d.stress_agreement_p95);
+    h5::write_attribute(grp, "stress_agreement_drained_max", d.stress_agreement_max);
+    h5::write_attribute(grp, "stress_agreement_drained_prepeak", d.stress_agreement_prepeak);
     h5::write_attribute(grp, "stress_agreement_cyclic_mean", c.stress_agreement_mean);
-    h5::write_attribute(grp, "servo_error", d.servo_error_max);
-    h5::write_attribute(grp, "servo_error_mean", d.servo_error_mean);
+    h5::write_attribute(grp, "stress_agreement_cyclic_p95", c.stress_agreement_p95);
+    h5::write_attribute(grp, "stress_agreement_cyclic_max", c.stress_agreement_max);
+    h5::write_attribute(grp, "servo_error", d.servo_error_mean);
+    h5::write_attribute(grp, "servo_error_p95", d.servo_error_p95);
+    h5::write_attribute(grp, "servo_error_max", d.servo_error_max);
+    h5::write_attribute(grp, "servo_error_prepeak", d.servo_error_prepeak);
     h5::write_attribute(grp, "area_error", c.area_error_max);
     h5::write_attribute(grp, "q_tracking_error", c.q_tracking_error_max);
     h5::write_attribute(grp, "cyclic_period_model", c.period);
@@ -809,6 +897,9 @@ void write_biaxial_results(hid_t file, const BiaxialReport& r, const BiaxialPara
                         run.period_checked ? run.period_check_difference : std::numeric_limits<double>::quiet_NaN());
     h5::write_attribute(grp, "period_check_period",
                         run.period_checked ? run.check.period : std::numeric_limits<double>::quiet_NaN());
+    h5::write_attribute(grp, "period_check_damping_ratio",
+                        run.period_checked ? run.period_check_damping_ratio : std::numeric_limits<double>::quiet_NaN());
+    h5::write_attribute(grp, "rattlers_stopped", static_cast<uint64_t>(run.consolidation.rattlers));
     h5::write_attribute(grp, "bond_strain_rate_drained", d.bond_strain_rate);
     h5::write_attribute(grp, "bond_strain_rate_cyclic", c.bond_strain_rate);
     h5::write_attribute(grp, "bonds_installed", static_cast<uint64_t>(run.bonds.installed));
@@ -828,58 +919,93 @@ void write_biaxial_results(hid_t file, const BiaxialReport& r, const BiaxialPara
 
 int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, const BiaxialParams& p) {
   using namespace figures;
-  const double MPa = 1e-6, pct = 100.0;
+  const double MPa = 1e-6, pct = 100.0, nan = std::numeric_limits<double>::quiet_NaN();
+  const std::string eps1 = "axial strain {/Symbol e}_1 [%]", qlab = "deviator q = {/Symbol s}_1 - {/Symbol s}_3 [MPa]";
   Table drained, cyclic, cycles, summary;
-  Plot q_plot = make_plot("q_eps1.png", "Drained biaxial tests: deviator stress against axial strain", "axial strain eps_1 [%]",
-              "deviator q = sigma_1 - sigma_3 [MPa]", "");
-  Plot v_plot = make_plot("epsv_eps1.png", "Drained biaxial tests: volumetric (area) strain, compression positive",
-              "axial strain eps_1 [%]", "volumetric strain eps_v [%]", "");
-  Plot loop_plot = make_plot("loops.png", "Undrained cyclic tests: q - eps_1 loops (all cycles)", "axial strain eps_1 [%]",
-                 "deviator q [MPa]", "");
-  Plot du_plot = make_plot("pore_pressure.png", "Undrained cyclic tests: excess pore pressure at the end of each cycle",
-               "cycle", "excess pore pressure du = sigma'_3,0 - sigma'_3 [MPa]", "");
-  Plot ed_plot = make_plot("Ed_damping.png", "Cyclic E_d (Eq 11) and damping ratio (Eq 12) against MH saturation, mean of cycles 2-10",
-               "MH saturation S_MH [%]", "dynamic modulus E_d [MPa]", "damping ratio lambda_d [-]");
+  Plot q_plot = make_plot("q_eps1.png", "Drained tests at {/Symbol s}'_3 = " + fmt_mpa(p.confining_stress) +
+                                            ": deviator stress against axial strain, all saturations",
+                          eps1, qlab, "");
+  Plot v_plot = make_plot("epsv_eps1.png", "Drained tests: volumetric (area) strain against axial strain (compression positive)",
+                          eps1, "volumetric strain {/Symbol e}_v [%]", "");
+  Plot du_plot = make_plot("pore_pressure.png",
+                           "Undrained cyclic tests: excess pore pressure {/Symbol D}u = {/Symbol s}'_{3,0} - {/Symbol s}'_3 at the end of each cycle",
+                           "cycle", "{/Symbol D}u [MPa]", "");
+  Plot ed_plot = make_plot("Ed_damping.png",
+                           "Cyclic E_d (Eq 11) and damping ratio {/Symbol l}_d (Eq 12) against MH saturation (mean of cycles 2-10)",
+                           "MH saturation S_{MH} [%]", "E_d [MPa]", "{/Symbol l}_d [-]");
   Plot s_plot = make_plot("strength.png", "Drained peak and residual deviator stress against MH saturation",
-              "MH saturation S_MH [%]", "deviator q [MPa]", "");
+                          "MH saturation S_{MH} [%]", "deviator q [MPa]", "");
+  Multiplot loops, opening;
+  loops.png = "loops.png";
+  loops.title = "Undrained cyclic tests (constant area): q - {/Symbol e}_1 loops, q_a = " + fmt_mpa(p.cyclic_amplitude) +
+                ", every cycle";
+  opening.png = "loops_opening.png";
+  opening.title = "Loop opening, cycles 2 on: q against {/Symbol e}_1 - q/E_d (a shear of the loop: same area, the secant removed)";
   std::vector<double> sat, peak, resid, ed_mean, lam_mean, du_last;
   int col = 0, ccol = 0, kcol = 0;
   for (const auto& run : r.runs) {
     const std::string n = saturation_group_name(run.saturation);
-    const std::string label = "S_MH = " + std::to_string(static_cast<int>(std::lround(100 * run.saturation))) + " %";
-    drained.add("eps_1_pct_" + n, scaled(run.drained.eps_1, pct));
-    drained.add("q_MPa_" + n, scaled(run.drained.q, MPa));
-    drained.add("eps_v_pct_" + n, scaled(run.drained.eps_v, pct));
-    drained.add("sigma_3_MPa_" + n, scaled(run.drained.sigma_3, MPa));
+    char lab[64];
+    std::snprintf(lab, sizeof lab, "S_{MH} = %g %%", 100 * run.saturation);
+    const std::string label = lab;
+    const auto& d = run.drained;
+    const auto& c = run.cyclic;
+    drained.add("eps_1_pct_" + n, scaled(d.eps_1, pct));
+    drained.add("q_MPa_" + n, scaled(d.q, MPa));
+    drained.add("eps_v_pct_" + n, scaled(d.eps_v, pct));
+    drained.add("sigma_3_MPa_" + n, scaled(d.sigma_3, MPa));
     q_plot.series.push_back({"drained.csv", col + 1, col + 2, label, "lines lw 2"});
     v_plot.series.push_back({"drained.csv", col + 1, col + 3, label, "lines lw 2"});
     col += 4;
-    cyclic.add("time_s_" + n, run.cyclic.time);
-    cyclic.add("eps_1_pct_" + n, scaled(run.cyclic.eps_1, pct));
-    cyclic.add("q_MPa_" + n, scaled(run.cyclic.q, MPa));
-    cyclic.add("du_MPa_" + n, scaled(run.cyclic.excess_pore_pressure, MPa));
-    loop_plot.series.push_back({"cyclic.csv", ccol + 2, ccol + 3, label, "lines lw 1.5"});
-    ccol += 4;
+    const double e_mean = cycles_mean(c.loops, &LoopMeasures::E_d);
+    std::vector<double> open(c.eps_1.size(), nan);
+    if (std::isfinite(e_mean) && e_mean > 0)
+      for (std::size_t k = static_cast<std::size_t>(p.samples_per_cycle); k < c.eps_1.size(); ++k)  // from cycle 2
+        open[k] = pct * (c.eps_1[k] - (c.q[k] - c.q_initial) / e_mean);
+    cyclic.add("time_s_" + n, c.time);
+    cyclic.add("eps_1_pct_" + n, scaled(c.eps_1, pct));
+    cyclic.add("q_MPa_" + n, scaled(c.q, MPa));
+    cyclic.add("du_MPa_" + n, scaled(c.excess_pore_pressure, MPa));
+    cyclic.add("eps_open_pct_" + n, open);
+    Plot panel = make_plot("", label + (c.liquefied ? " (liquefied: stopped)" : ""), eps1, "q [MPa]", "");
+    panel.series.push_back({"cyclic.csv", ccol + 2, ccol + 3, label, "lines lw 1.5"});
+    panel.extra = {"unset key"};
+    loops.panels.push_back(panel);
+    if (std::isfinite(e_mean) && run.saturation > 0) {
+      char t[160];
+      std::snprintf(t, sizeof t, "%s: E_d = %.0f MPa, {/Symbol l}_d = %.2e", label.c_str(), e_mean * MPa,
+                    cycles_mean(c.loops, &LoopMeasures::damping_ratio));
+      Plot op = make_plot("", t, "{/Symbol e}_1 - q/E_d [%]", "q [MPa]", "");
+      op.series.push_back({"cyclic.csv", ccol + 5, ccol + 3, label, "lines lw 1.5"});
+      op.extra = {"unset key"};
+      opening.panels.push_back(op);
+    }
+    ccol += 5;
     std::vector<double> idx;
-    for (std::size_t k = 0; k < run.cyclic.loops.size(); ++k) idx.push_back(static_cast<double>(k + 1));
+    for (std::size_t k = 0; k < c.loops.size(); ++k) idx.push_back(static_cast<double>(k + 1));
     cycles.add("cycle_" + n, idx);
-    cycles.add("E_d_MPa_" + n, scaled(loop_field(run.cyclic.loops, &LoopMeasures::E_d), MPa));
-    cycles.add("damping_ratio_" + n, loop_field(run.cyclic.loops, &LoopMeasures::damping_ratio));
-    cycles.add("du_MPa_" + n, scaled(run.cyclic.cycle_excess_pore_pressure, MPa));
+    cycles.add("E_d_MPa_" + n, scaled(loop_field(c.loops, &LoopMeasures::E_d), MPa));
+    cycles.add("damping_ratio_" + n, loop_field(c.loops, &LoopMeasures::damping_ratio));
+    cycles.add("du_MPa_" + n, scaled(c.cycle_excess_pore_pressure, MPa));
     du_plot.series.push_back({"cycles.csv", kcol + 1, kcol + 4, label, "linespoints lw 2"});
     kcol += 4;
     sat.push_back(100 * run.saturation);
-    peak.push_back(run.drained.peak_q * MPa);
-    resid.push_back(run.drained.residual_q * MPa);
+    peak.push_back(d.peak_q * MPa);
+    resid.push_back(d.residual_q * MPa);
     const bool bonded = run.saturation > 0;
-    ed_mean.push_back(bonded ? cycles_mean(run.cyclic.loops, &LoopMeasures::E_d) * MPa
-                             : std::numeric_limits<double>::quiet_NaN());
-    lam_mean.push_back(bonded ? cycles_mean(run.cyclic.loops, &LoopMeasures::damping_ratio)
-                              : std::numeric_limits<double>::quiet_NaN());
-    du_last.push_back(run.cyclic.cycle_excess_pore_pressure.empty()
-                          ? std::numeric_limits<double>::quiet_NaN()
-                          : run.cyclic.cycle_excess_pore_pressure.back() * MPa);
+    ed_mean.push_back(bonded ? e_mean * MPa : nan);
+    lam_mean.push_back(bonded ? cycles_mean(c.loops, &LoopMeasures::damping_ratio) : nan);
+    du_last.push_back(c.cycle_excess_pore_pressure.empty() ? nan : c.cycle_excess_pore_pressure.back() * MPa);
   }
+  auto layout = [](Multiplot& m) {
+    const int n = static_cast<int>(m.panels.size());
+    m.cols = n <= 1 ? 1 : (n <= 4 ? 2 : 3);
+    m.rows = std::max(1, (n + m.cols - 1) / m.cols);
+    m.width = 520 * m.cols;
+    m.height = 420 * m.rows + 60;
+  };
+  layout(loops);
+  layout(opening);
   summary.add("saturation_pct", sat);
   summary.add("peak_q_MPa", peak);
   summary.add("residual_q_MPa", resid);
@@ -887,23 +1013,29 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
   summary.add("damping_ratio_cycles_2_10", lam_mean);
   summary.add("du_last_cycle_MPa", du_last);
   ed_plot.series.push_back({"summary.csv", 1, 4, "E_d (left axis)", "linespoints lw 2 pt 7 ps 1.5"});
-  ed_plot.series.push_back({"summary.csv", 1, 5, "lambda_d (right axis)", "linespoints lw 2 pt 5 ps 1.5", true});
-  ed_plot.extra = {"set offsets graph 0.05, graph 0.05, graph 0.1, graph 0.1", "set y2range [0:*]"};
+  ed_plot.series.push_back({"summary.csv", 1, 5, "{/Symbol l}_d (right axis)", "linespoints lw 2 pt 5 ps 1.5", true});
+  ed_plot.extra = {"set offsets graph 0.05, graph 0.05, graph 0.1, graph 0.1", "set format y2 '%.2e'",
+                   "set key inside left center"};
   s_plot.series.push_back({"summary.csv", 1, 2, "peak q", "linespoints lw 2 pt 7 ps 1.5"});
-  s_plot.series.push_back({"summary.csv", 1, 3, "residual q (last " +
-                               std::to_string(static_cast<int>(std::lround(100 * p.residual_window))) + " % of strain)",
-                           "linespoints lw 2 pt 5 ps 1.5"});
-  s_plot.extra = {"set yrange [0:*]", "set offsets graph 0.05, graph 0.05, 0, 0"};
-  loop_plot.extra = {"set key inside left top"};
+  char rw[80];
+  std::snprintf(rw, sizeof rw, "residual q (mean over the last %g %% of strain)", 100 * p.residual_window);
+  s_plot.series.push_back({"summary.csv", 1, 3, rw, "linespoints lw 2 pt 5 ps 1.5"});
+  s_plot.extra = {"set yrange [0:*]", "set offsets graph 0.05, graph 0.05, 0, 0", "set key inside left top"};
   write_csv(folder + "/drained.csv", drained);
   write_csv(folder + "/cyclic.csv", cyclic);
   write_csv(folder + "/cycles.csv", cycles);
   write_csv(folder + "/summary.csv", summary);
   int rendered = 0;
-  for (const Plot* pl : {&q_plot, &v_plot, &loop_plot, &du_plot, &ed_plot, &s_plot}) {
-    std::string gp = pl->png.substr(0, pl->png.size() - 4) + ".gp";
-    write_gnuplot_script(folder + "/" + gp, *pl);
-    rendered += run_gnuplot(folder + "/" + gp) ? 1 : 0;
+  for (const Plot* pl : {&q_plot, &v_plot, &du_plot, &ed_plot, &s_plot}) {
+    const std::string gp = folder + "/" + pl->png.substr(0, pl->png.size() - 4) + ".gp";
+    write_gnuplot_script(gp, *pl);
+    rendered += run_gnuplot(gp) ? 1 : 0;
+  }
+  for (const Multiplot* m : {&loops, &opening}) {
+    if (m->panels.empty()) continue;
+    const std::string gp = folder + "/" + m->png.substr(0, m->png.size() - 4) + ".gp";
+    write_gnuplot_script(gp, *m);
+    rendered += run_gnuplot(gp) ? 1 : 0;
   }
   return rendered;
 }

@@ -81,7 +81,7 @@ struct BiaxialParams {
   double strain_target = 0.15;
   double axial_strain_rate = 0.0;    // 1/s; 0: from inertial_number at sigma'_3
   double inertial_number = 1e-3;     // I = eps_dot d50 sqrt(rho_s/p) aimed at (p = sigma'_3 for the rate)
-  double test_local_damping = 0.0;   // local damping in both tests (0: only the contact dashpots)
+  double drained_local_damping = 0.0;  // local damping in the drained test (0: only the contact dashpots)
   long drained_samples = 1500;
   double residual_window = 0.02;     // residual q: mean over the last this much axial strain
   double ramp_fraction = 0.02;       // of the drained steps over which the axial speed ramps up
@@ -91,6 +91,9 @@ struct BiaxialParams {
   double time_compression = 1000.0;  // compressed period = 1/(frequency time_compression)
   long cycles = 10;
   long samples_per_cycle = 200;
+  double cyclic_local_damping = 0.0;   // local damping in the cyclic test (0: the loops see only the contacts)
+  double cyclic_servo_alpha = 0.05;    // alpha of the deviator servo (gentle: see run_cyclic_test)
+  double cyclic_servo_filter_steps = 50;  // time constant (steps) of the filter on the servo's q
   double period_check_factor = 2.0;  // the check runs at this many times the compressed period
   long period_check_cycles = 3;      // 0: no check
   double period_check_saturation = -1.0;  // fraction; < 0: the highest saturation of the sweep
@@ -124,11 +127,16 @@ struct BiaxialStress {
 };
 BiaxialStress biaxial_stress(const DemSystem& sys);
 double specimen_void_ratio(const DemSystem& sys);  // W H / solid area - 1
+// Stops the disks that touch nothing (no overlap, no intact bond, no wall): without gravity a
+// rattler kicked during consolidation would fly about its cage for ever (local damping acts only
+// on forces) and its collisions would add noise to loops whose true area is small. Returns how many.
+std::size_t quiet_rattlers(DemSystem& sys);
 
 // ---- Results ----------------------------------------------------------------------------------
 struct ConsolidationResult {
   long steps = 0;
   double sigma_1 = 0, sigma_3 = 0, void_ratio = 0, unbalanced_ratio = 0;
+  std::size_t rattlers = 0;  // disks without a contact, stopped at the end (see quiet_rattlers)
 };
 
 struct DrainedResult {
@@ -136,8 +144,10 @@ struct DrainedResult {
   double peak_q = 0, eps_at_peak = 0, residual_q = 0;
   double strain_rate = 0;              // 1/s
   double inertial_number_max = 0;      // over the samples, with p = (sigma_1 + sigma_3)/2
-  double stress_agreement_max = 0, stress_agreement_mean = 0;  // |wall - LW|/wall, worse of sigma_1, sigma_3
-  double servo_error_max = 0, servo_error_mean = 0;            // |sigma_3 - target|/target
+  // Over the samples (interval means): |LW - wall|/wall, the worse of sigma_1 and sigma_3, and
+  // |sigma_3 - target|/target; mean, 95th percentile, maximum, and maximum up to the peak.
+  double stress_agreement_mean = 0, stress_agreement_p95 = 0, stress_agreement_max = 0, stress_agreement_prepeak = 0;
+  double servo_error_mean = 0, servo_error_p95 = 0, servo_error_max = 0, servo_error_prepeak = 0;
   double modulus_at_amplitude = 0;     // secant q/eps_1 where q first reaches the cyclic amplitude, Pa
   double bond_strain_rate = 0;         // %/min entering Eq 1
   std::size_t bonds_before = 0, bonds_after = 0;
@@ -152,7 +162,7 @@ struct CyclicResult {
   double period = 0;                   // compressed period (model s)
   double sigma_3_initial = 0, q_initial = 0;
   double area_error_max = 0;           // max |W H - A_0|/A_0 over every step
-  double stress_agreement_max = 0, stress_agreement_mean = 0;
+  double stress_agreement_mean = 0, stress_agreement_p95 = 0, stress_agreement_max = 0;
   double q_tracking_error_max = 0;     // max |q - q_target| / q_a over the samples
   double bond_strain_rate = 0;         // %/min (nominal) entering Eq 1
   double wave_crossings = 0;           // compressed period x wave speed / height (wave speed from E_d)
@@ -172,6 +182,7 @@ struct SaturationRun {
   bool period_checked = false;
   CyclicResult check;                 // the run at period_check_factor x period
   double period_check_difference = 0; // |E_d(check) - E_d(main)|/E_d(main), mean of cycles 2..n
+  double period_check_damping_ratio = 0;  // lambda_d(check)/lambda_d(main), the same cycles
 };
 
 struct BiaxialReport {
@@ -190,8 +201,9 @@ ConsolidationResult consolidate_isotropic(DemSystem& sys, double target, const B
 // Recomputes the MH bond strengths for the Eq 1 rate (%/min), keeping each bond's width.
 void set_mh_bond_rate(DemSystem& sys, const BiaxialParams& p, double rate_percent_per_min);
 DrainedResult run_drained_test(DemSystem& sys, const BiaxialParams& p, const std::string& label);
+// feedforward_modulus (Pa, 0: none): the q-eps_1 modulus the feed-forward wall speed assumes.
 CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double period, long cycles,
-                             const std::string& label);
+                             double feedforward_modulus, const std::string& label);
 // The whole procedure on the specimen in sys (walls set, sys initialized): sys is left at the
 // bonding stress (the shared specimen), each saturation ran on copies.
 BiaxialReport run_biaxial(DemSystem& sys, const BiaxialParams& p);
