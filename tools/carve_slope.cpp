@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
   // no equilibrium criterion can be met before consolidate bonds it (PHYSICS.md section 7 step 3).
   // The relaxation here releases the unloading of the carved body: a fixed number of elastic wave
   // crossings of the box (c = d50 sqrt(K_n / m_50)), then the unbalanced-force ratio is reported.
-  double relax_crossings = 5.0;
+  double relax_crossings = 1.0;
   double local_damping = 0.7;
   ToolSpec spec{"carve-slope", "carve-slope: cut the slope out of a deposit, tag the MH layer and the monitoring disks",
                 {"deposit"}, true};
