@@ -66,6 +66,8 @@ int main(int argc, char** argv) {
     ps.real("drained_local_damping", p.drained_local_damping, "-",
             "Local damping during the drained test (0 = contact dashpots only)", 0, 0.99);
     ps.integer("drained_samples", p.drained_samples, "-", "Points of the drained curves", 10, 1000000);
+    ps.real("early_strain", p.early_strain, "-",
+            "The early servo and stress measures cover eps_1 up to this (or the peak)", 1e-5, 0.5);
     ps.real("residual_window", p.residual_window, "-", "Residual q: mean over the last this much axial strain", 1e-4, 0.5);
     // Undrained cyclic test.
     ps.real("cyclic_amplitude", p.cyclic_amplitude, "Pa", "Deviator amplitude q_a of q = q_a sin(2 pi f t)", 0, 1e9);

@@ -548,9 +548,9 @@ DrainedResult run_drained_test(DemSystem& sys, const BiaxialParams& p, const std
     ags.push_back(ag);
     ers.push_back(er);
     r.inertial_number_max = std::max(r.inertial_number_max, r.inertial_number[k]);
-    if (k <= ipk) {
-      r.stress_agreement_prepeak = std::max(r.stress_agreement_prepeak, ag);
-      r.servo_error_prepeak = std::max(r.servo_error_prepeak, er);
+    if (r.eps_1[k] <= std::min(r.eps_at_peak, p.early_strain)) {
+      r.stress_agreement_early = std::max(r.stress_agreement_early, ag);
+      r.servo_error_early = std::max(r.servo_error_early, er);
     }
   }
   summarize(ags, r.stress_agreement_mean, r.stress_agreement_p95, r.stress_agreement_max);
@@ -654,7 +654,7 @@ CyclicResult run_cyclic_test(DemSystem& sys, const BiaxialParams& p, double peri
       }
       r.cycle_excess_pore_pressure.push_back(r.excess_pore_pressure.back());
       char extra[200];
-      std::snprintf(extra, sizeof extra, "cycle %zu: E_d %.4g Pa, lambda_d %.4f, du %.4g Pa", c + 1, r.loops.back().E_d,
+      std::snprintf(extra, sizeof extra, "cycle %zu: E_d %.4g Pa, lambda_d %.3e, du %.4g Pa", c + 1, r.loops.back().E_d,
                     r.loops.back().damping_ratio, r.cycle_excess_pore_pressure.back());
       prog.update(static_cast<double>(steps) * dt, extra, true);
     }
@@ -877,14 +877,14 @@ void write_biaxial_results(hid_t file, const BiaxialReport& r, const BiaxialPara
     h5::write_attribute(grp, "stress_agreement_drained_mean", d.stress_agreement_mean);
     h5::write_attribute(grp, "stress_agreement_drained_p95", d.stress_agreement_p95);
     h5::write_attribute(grp, "stress_agreement_drained_max", d.stress_agreement_max);
-    h5::write_attribute(grp, "stress_agreement_drained_prepeak", d.stress_agreement_prepeak);
+    h5::write_attribute(grp, "stress_agreement_drained_early", d.stress_agreement_early);
     h5::write_attribute(grp, "stress_agreement_cyclic_mean", c.stress_agreement_mean);
     h5::write_attribute(grp, "stress_agreement_cyclic_p95", c.stress_agreement_p95);
     h5::write_attribute(grp, "stress_agreement_cyclic_max", c.stress_agreement_max);
     h5::write_attribute(grp, "servo_error", d.servo_error_mean);
     h5::write_attribute(grp, "servo_error_p95", d.servo_error_p95);
     h5::write_attribute(grp, "servo_error_max", d.servo_error_max);
-    h5::write_attribute(grp, "servo_error_prepeak", d.servo_error_prepeak);
+    h5::write_attribute(grp, "servo_error_early", d.servo_error_early);
     h5::write_attribute(grp, "area_error", c.area_error_max);
     h5::write_attribute(grp, "q_tracking_error", c.q_tracking_error_max);
     h5::write_attribute(grp, "cyclic_period_model", c.period);
@@ -928,8 +928,8 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
   Plot v_plot = make_plot("epsv_eps1.png", "Drained tests: volumetric (area) strain against axial strain (compression positive)",
                           eps1, "volumetric strain {/Symbol e}_v [%]", "");
   Plot du_plot = make_plot("pore_pressure.png",
-                           "Undrained cyclic tests: excess pore pressure {/Symbol D}u = {/Symbol s}'_{3,0} - {/Symbol s}'_3 at the end of each cycle",
-                           "cycle", "{/Symbol D}u [MPa]", "");
+                           "Undrained cyclic tests: excess pore pressure {/Symbol D}u = {/Symbol s}'_{3,0} - {/Symbol s}'_3 against time",
+                           "time / period (cycles)", "{/Symbol D}u [MPa]", "");
   Plot ed_plot = make_plot("Ed_damping.png",
                            "Cyclic E_d (Eq 11) and damping ratio {/Symbol l}_d (Eq 12) against MH saturation (mean of cycles 2-10)",
                            "MH saturation S_{MH} [%]", "E_d [MPa]", "{/Symbol l}_d [-]");
@@ -942,7 +942,7 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
   opening.png = "loops_opening.png";
   opening.title = "Loop opening, cycles 2 on: q against {/Symbol e}_1 - q/E_d (a shear of the loop: same area, the secant removed)";
   std::vector<double> sat, peak, resid, ed_mean, lam_mean, du_last;
-  int col = 0, ccol = 0, kcol = 0;
+  int col = 0, ccol = 0;
   for (const auto& run : r.runs) {
     const std::string n = saturation_group_name(run.saturation);
     char lab[64];
@@ -961,12 +961,15 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
     std::vector<double> open(c.eps_1.size(), nan);
     if (std::isfinite(e_mean) && e_mean > 0)
       for (std::size_t k = static_cast<std::size_t>(p.samples_per_cycle); k < c.eps_1.size(); ++k)  // from cycle 2
-        open[k] = pct * (c.eps_1[k] - (c.q[k] - c.q_initial) / e_mean);
+        open[k] = 1e6 * (c.eps_1[k] - (c.q[k] - c.q_initial) / e_mean);
     cyclic.add("time_s_" + n, c.time);
     cyclic.add("eps_1_pct_" + n, scaled(c.eps_1, pct));
     cyclic.add("q_MPa_" + n, scaled(c.q, MPa));
     cyclic.add("du_MPa_" + n, scaled(c.excess_pore_pressure, MPa));
-    cyclic.add("eps_open_pct_" + n, open);
+    cyclic.add("eps_open_micro_" + n, open);
+    std::vector<double> t_over_T;
+    for (double t : c.time) t_over_T.push_back(c.period > 0 ? t / c.period : 0.0);
+    cyclic.add("t_over_T_" + n, t_over_T);
     Plot panel = make_plot("", label + (c.liquefied ? " (liquefied: stopped)" : ""), eps1, "q [MPa]", "");
     panel.series.push_back({"cyclic.csv", ccol + 2, ccol + 3, label, "lines lw 1.5"});
     panel.extra = {"unset key"};
@@ -975,20 +978,19 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
       char t[160];
       std::snprintf(t, sizeof t, "%s: E_d = %.0f MPa, {/Symbol l}_d = %.2e", label.c_str(), e_mean * MPa,
                     cycles_mean(c.loops, &LoopMeasures::damping_ratio));
-      Plot op = make_plot("", t, "{/Symbol e}_1 - q/E_d [%]", "q [MPa]", "");
+      Plot op = make_plot("", t, "{/Symbol e}_1 - q/E_d [10^{-6}]", "q [MPa]", "");
       op.series.push_back({"cyclic.csv", ccol + 5, ccol + 3, label, "lines lw 1.5"});
       op.extra = {"unset key"};
       opening.panels.push_back(op);
     }
-    ccol += 5;
+    du_plot.series.push_back({"cyclic.csv", ccol + 6, ccol + 4, label, "lines lw 2"});
+    ccol += 6;
     std::vector<double> idx;
     for (std::size_t k = 0; k < c.loops.size(); ++k) idx.push_back(static_cast<double>(k + 1));
     cycles.add("cycle_" + n, idx);
     cycles.add("E_d_MPa_" + n, scaled(loop_field(c.loops, &LoopMeasures::E_d), MPa));
     cycles.add("damping_ratio_" + n, loop_field(c.loops, &LoopMeasures::damping_ratio));
     cycles.add("du_MPa_" + n, scaled(c.cycle_excess_pore_pressure, MPa));
-    du_plot.series.push_back({"cycles.csv", kcol + 1, kcol + 4, label, "linespoints lw 2"});
-    kcol += 4;
     sat.push_back(100 * run.saturation);
     peak.push_back(d.peak_q * MPa);
     resid.push_back(d.residual_q * MPa);
@@ -996,6 +998,19 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
     ed_mean.push_back(bonded ? e_mean * MPa : nan);
     lam_mean.push_back(bonded ? cycles_mean(c.loops, &LoopMeasures::damping_ratio) : nan);
     du_last.push_back(c.cycle_excess_pore_pressure.empty() ? nan : c.cycle_excess_pore_pressure.back() * MPa);
+  }
+  double s_lo = 1e9, s_hi = -1e9, b_lo = 1e9, b_hi = -1e9;
+  for (double v : sat) {
+    s_lo = std::min(s_lo, v);
+    s_hi = std::max(s_hi, v);
+    if (v > 0) { b_lo = std::min(b_lo, v); b_hi = std::max(b_hi, v); }
+  }
+  char xr[64];
+  std::snprintf(xr, sizeof xr, "set xrange [%g:%g]", s_lo - 5, s_hi + 5);
+  s_plot.extra.push_back(xr);
+  if (b_hi >= b_lo) {
+    std::snprintf(xr, sizeof xr, "set xrange [%g:%g]", b_lo - 5, b_hi + 5);
+    ed_plot.extra.push_back(xr);
   }
   auto layout = [](Multiplot& m) {
     const int n = static_cast<int>(m.panels.size());
@@ -1014,13 +1029,13 @@ int write_biaxial_figures(const std::string& folder, const BiaxialReport& r, con
   summary.add("du_last_cycle_MPa", du_last);
   ed_plot.series.push_back({"summary.csv", 1, 4, "E_d (left axis)", "linespoints lw 2 pt 7 ps 1.5"});
   ed_plot.series.push_back({"summary.csv", 1, 5, "{/Symbol l}_d (right axis)", "linespoints lw 2 pt 5 ps 1.5", true});
-  ed_plot.extra = {"set offsets graph 0.05, graph 0.05, graph 0.1, graph 0.1", "set format y2 '%.2e'",
-                   "set key inside left center"};
+  ed_plot.extra.insert(ed_plot.extra.end(), {"set offsets 0, 0, graph 0.1, graph 0.1", "set format y2 '%.2e'",
+                                             "set key inside left center"});
   s_plot.series.push_back({"summary.csv", 1, 2, "peak q", "linespoints lw 2 pt 7 ps 1.5"});
   char rw[80];
   std::snprintf(rw, sizeof rw, "residual q (mean over the last %g %% of strain)", 100 * p.residual_window);
   s_plot.series.push_back({"summary.csv", 1, 3, rw, "linespoints lw 2 pt 5 ps 1.5"});
-  s_plot.extra = {"set yrange [0:*]", "set offsets graph 0.05, graph 0.05, 0, 0", "set key inside left top"};
+  s_plot.extra.insert(s_plot.extra.end(), {"set yrange [0:*]", "set key inside left top"});
   write_csv(folder + "/drained.csv", drained);
   write_csv(folder + "/cyclic.csv", cyclic);
   write_csv(folder + "/cycles.csv", cycles);

@@ -85,6 +85,7 @@ struct BiaxialParams {
   long drained_samples = 1500;
   double residual_window = 0.02;     // residual q: mean over the last this much axial strain
   double ramp_fraction = 0.02;       // of the drained steps over which the axial speed ramps up
+  double early_strain = 0.01;        // the "early" servo and stress measures stop here (or at the peak)
   // Undrained cyclic test.
   double cyclic_amplitude = 0.6e6;   // Pa
   double frequency = 1.0 / 36.0;     // Hz, nominal (the study's)
@@ -145,9 +146,11 @@ struct DrainedResult {
   double strain_rate = 0;              // 1/s
   double inertial_number_max = 0;      // over the samples, with p = (sigma_1 + sigma_3)/2
   // Over the samples (interval means): |LW - wall|/wall, the worse of sigma_1 and sigma_3, and
-  // |sigma_3 - target|/target; mean, 95th percentile, maximum, and maximum up to the peak.
-  double stress_agreement_mean = 0, stress_agreement_p95 = 0, stress_agreement_max = 0, stress_agreement_prepeak = 0;
-  double servo_error_mean = 0, servo_error_p95 = 0, servo_error_max = 0, servo_error_prepeak = 0;
+  // |sigma_3 - target|/target; mean, 95th percentile, maximum, and the maximum over the early
+  // part of the test, up to eps_1 = min(early_strain, strain at the peak), before bonds break in
+  // avalanches or an unbonded specimen starts to slip.
+  double stress_agreement_mean = 0, stress_agreement_p95 = 0, stress_agreement_max = 0, stress_agreement_early = 0;
+  double servo_error_mean = 0, servo_error_p95 = 0, servo_error_max = 0, servo_error_early = 0;
   double modulus_at_amplitude = 0;     // secant q/eps_1 where q first reaches the cyclic amplitude, Pa
   double bond_strain_rate = 0;         // %/min entering Eq 1
   std::size_t bonds_before = 0, bonds_after = 0;

@@ -107,7 +107,7 @@ TEST_CASE("loop measures of an elliptical (viscoelastic) loop: E_d = q_a/(eps_a 
   CHECK(m0.damping_ratio == Approx(0.0).margin(1e-12));
 }
 
-TEST_CASE("saturation list: percent to fractions; bad lists are input errors", "[unit]") {
+TEST_CASE("saturation list: percent to fractions, bad lists are input errors", "[unit]") {
   const auto s = parse_saturation_list("0,25,30,40,50");
   REQUIRE(s.size() == 5);
   CHECK(s[0] == 0.0);
