@@ -32,25 +32,7 @@ int main(int argc, char** argv) {
             "Contact-bond tensile strength (seed: 1 kN/m; scale with d50 in coarse cases)", 0, 1e12);
     ps.real("contact_bond_shear_strength", p.contact_bond.shear_strength, "N/m", "Contact-bond shear strength", 0, 1e12);
     ps.real("mh_saturation", saturation_percent, "%", "MH saturation S_MH of zone 1 (MH bonds only)", 0, 100);
-    ps.real("mh_void_ratio", p.mh.width.void_ratio, "-", "e_2D in the hydrate area per bond (PHYSICS.md 2.2)", 0.01, 2);
-    ps.real("mh_coordination", p.mh.width.coordination, "-", "Coordination number Z in the hydrate area per bond", 1, 12);
-    ps.real("mh_width_exponent", p.mh.width.width_exponent, "-", "Hydrate area per bond grows as S^this (calibration)", 0.1, 10);
-    ps.real("mh_max_width_ratio", p.mh.width.max_width_ratio, "-", "Cap of B in units of min(r_i, r_j)", 0.01, 2);
-    ps.real("mh_max_gap_ratio", p.mh.max_gap_ratio, "d50", "Bond pairs whose gap is at most this", 0, 1);
-    ps.real("mh_a", p.mh.strength.a, "1/MPa", "a in xi = a sigma_w (T/T* + b) (seed Eq 2)", -1e3, 1e3);
-    ps.real("mh_b", p.mh.strength.b, "-", "b in Eq 2", -1e3, 1e3);
-    ps.real("mh_reference_temperature", p.mh.strength.reference_temperature, "K",
-            "T* in Eq 2 (the seed prints 237 K; 273.15 K by default, docs/bonds.md)", 1, 1e4);
-    ps.choice("mh_rate_mode", rate_mode, "Eq 2 as clamped (xi >= 0, rate in the tested range) or literal",
-              {"clamped", "literal"});
-    ps.real("mh_qstar_c0", p.mh.strength.qstar_c0, "MPa", "q*_max = (c0 + c1 sigma_w)[1 + c2 (273.15 - T)]", -1e3, 1e3);
-    ps.real("mh_qstar_c1", p.mh.strength.qstar_c1, "1/MPa", "c1 of q*_max", -1e3, 1e3);
-    ps.real("mh_qstar_c2", p.mh.strength.qstar_c2, "1/K", "c2 of q*_max", -1e3, 1e3);
-    ps.real("mh_qstar_floor", p.mh.strength.qstar_floor, "MPa", "Floor of q*_max", 0, 1e3);
-    ps.real("mh_compressive_factor", p.mh.envelope.compressive_factor, "-", "kappa_c: R_c = kappa_c q_max B t_z", 0, 1e6);
-    ps.real("mh_tensile_ratio", p.mh.envelope.tensile_ratio, "-", "kappa_t: R_t = kappa_t R_c", 0, 10);
-    ps.real("mh_shear_ratio", p.mh.envelope.shear_ratio, "-", "kappa_s: R_s0 = kappa_s R_c", 0, 10);
-    ps.real("mh_stiffness_exponent", p.mh.stiffness_exponent, "-", "m_b in K_n^b = K_n (B/B_ref)^m_b", -10, 10);
+    declare_mh_bond(ps, p.mh, rate_mode);
     ps.real("seabed_temperature", p.mh.temperature.seabed_temperature, "K", "T_0 in Eq 10 (4 degC)", 200, 400);
     ps.real("geothermal_gradient", p.mh.temperature.gradient, "K/m", "d_t in Eq 10 (36 degC/km), prototype depth", 0, 1);
     ps.real("equilibrium_ratio", p.equilibrium.ratio, "-", "Equilibrium: mean unbalanced / mean contact force below this", 1e-9, 1);

@@ -21,4 +21,26 @@ void declare_integration(ParameterSet& ps, DemSettings& s) {
   ps.real("skin", s.skin, "m", "Neighbour-list skin (0 = 0.2 r_max)", 0.0, 1.0);
 }
 
+void declare_mh_bond(ParameterSet& ps, MhBondParams& mh, std::string& rate_mode) {
+  ps.real("mh_void_ratio", mh.width.void_ratio, "-", "e_2D in the hydrate area per bond (PHYSICS.md 2.2)", 0.01, 2);
+  ps.real("mh_coordination", mh.width.coordination, "-", "Coordination number Z in the hydrate area per bond", 1, 12);
+  ps.real("mh_width_exponent", mh.width.width_exponent, "-", "Hydrate area per bond grows as S^this (calibration)", 0.1, 10);
+  ps.real("mh_max_width_ratio", mh.width.max_width_ratio, "-", "Cap of B in units of min(r_i, r_j)", 0.01, 2);
+  ps.real("mh_max_gap_ratio", mh.max_gap_ratio, "d50", "Bond pairs whose gap is at most this", 0, 1);
+  ps.real("mh_a", mh.strength.a, "1/MPa", "a in xi = a sigma_w (T/T* + b) (seed Eq 2)", -1e3, 1e3);
+  ps.real("mh_b", mh.strength.b, "-", "b in Eq 2", -1e3, 1e3);
+  ps.real("mh_reference_temperature", mh.strength.reference_temperature, "K",
+          "T* in Eq 2 (the seed prints 237 K; 273.15 K by default, docs/bonds.md)", 1, 1e4);
+  ps.choice("mh_rate_mode", rate_mode, "Eq 2 as clamped (xi >= 0, rate in the tested range) or literal",
+            {"clamped", "literal"});
+  ps.real("mh_qstar_c0", mh.strength.qstar_c0, "MPa", "q*_max = (c0 + c1 sigma_w)[1 + c2 (273.15 - T)]", -1e3, 1e3);
+  ps.real("mh_qstar_c1", mh.strength.qstar_c1, "1/MPa", "c1 of q*_max", -1e3, 1e3);
+  ps.real("mh_qstar_c2", mh.strength.qstar_c2, "1/K", "c2 of q*_max", -1e3, 1e3);
+  ps.real("mh_qstar_floor", mh.strength.qstar_floor, "MPa", "Floor of q*_max", 0, 1e3);
+  ps.real("mh_compressive_factor", mh.envelope.compressive_factor, "-", "kappa_c: R_c = kappa_c q_max B t_z", 0, 1e6);
+  ps.real("mh_tensile_ratio", mh.envelope.tensile_ratio, "-", "kappa_t: R_t = kappa_t R_c", 0, 10);
+  ps.real("mh_shear_ratio", mh.envelope.shear_ratio, "-", "kappa_s: R_s0 = kappa_s R_c", 0, 10);
+  ps.real("mh_stiffness_exponent", mh.stiffness_exponent, "-", "m_b in K_n^b = K_n (B/B_ref)^m_b", -10, 10);
+}
+
 }  // namespace mhslide
