@@ -518,6 +518,28 @@ void DemSystem::compute_forces_dispatch() {
 }
 
 namespace {
+// The coupling's per-disk forces as the kicks see them (all zero when there are none).
+struct ExternalView {
+  const double *fx = nullptr, *fy = nullptr, *rate = nullptr, *ux = nullptr, *uy = nullptr;
+  ExternalView(const ExternalForces& e, std::size_t n) {
+    if (!e.enabled || e.fx.size() != n) return;
+    fx = e.fx.data(); fy = e.fy.data(); rate = e.drag_rate.data(); ux = e.ux.data(); uy = e.uy.data();
+  }
+  double force_x(uint32_t i) const { return fx ? fx[i] : 0.0; }
+  double force_y(uint32_t i) const { return fy ? fy[i] : 0.0; }
+  // v <- v + h a, with the linear drag k (u - v) taken implicitly (stable for any k h).
+  void kick(uint32_t i, double h, double ax, double ay, double& vx, double& vy) const {
+    if (rate && rate[i] > 0.0) {
+      const double k = rate[i], inv = 1.0 / (1.0 + h * k);
+      vx = (vx + h * (ax + k * ux[i])) * inv;
+      vy = (vy + h * (ay + k * uy[i])) * inv;
+    } else {
+      vx += h * ax;
+      vy += h * ay;
+    }
+  }
+};
+
 // Non-viscous local damping (PFC's): F - alpha |F| sign(v), per component.
 inline double locally_damped(double f, double v, double alpha) {
   return alpha > 0 ? f - alpha * std::fabs(f) * (v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0)) : f;
@@ -550,27 +572,15 @@ void DemSystem::first_half_kick_and_drift() {
   const StaticBuoyancy buoy = buoyancy;
   const double gmag = std::sqrt(gx * gx + gy * gy);
   const double* __restrict RHO = p.density.data();
-  const bool ext = external.enabled && external.fx.size() == n;
-  const double* EFX = ext ? external.fx.data() : nullptr;
-  const double* EFY = ext ? external.fy.data() : nullptr;
-  const double* EDR = ext ? external.drag_rate.data() : nullptr;
-  const double* EUX = ext ? external.ux.data() : nullptr;
-  const double* EUY = ext ? external.uy.data() : nullptr;
+  const ExternalView ext(external, n);
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxd2)
   for (uint32_t i = 0; i < n; ++i) {
     // Gravity less the static buoyancy (if on): the body force per unit mass.
     const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
-    const double ex = ext ? EFX[i] : 0.0, ey = ext ? EFY[i] : 0.0;
-    const double ax = locally_damped(FX[i] + MS[i] * gx * bf + ex, VX[i], alpha) * IM[i];
-    const double ay = locally_damped(FY[i] + MS[i] * gy * bf + ey, VY[i], alpha) * IM[i];
+    const double ax = locally_damped(FX[i] + MS[i] * gx * bf + ext.force_x(i), VX[i], alpha) * IM[i];
+    const double ay = locally_damped(FY[i] + MS[i] * gy * bf + ext.force_y(i), VY[i], alpha) * IM[i];
     const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
-    if (ext && EDR[i] > 0.0) {  // implicit linear drag toward the fluid velocity
-      const double k = EDR[i], inv = 1.0 / (1.0 + h * k);
-      VX[i] = (VX[i] + h * (ax + k * EUX[i])) * inv;
-      VY[i] = (VY[i] + h * (ay + k * EUY[i])) * inv;
-    } else {
-      VX[i] += h * ax; VY[i] += h * ay;
-    }
+    ext.kick(i, h, ax, ay, VX[i], VY[i]);
     OM[i] += h * aw;
     X[i] += dt * VX[i]; Y[i] += dt * VY[i]; AN[i] += dt * OM[i];
     if (predicted) { PX[i] = VX[i] + h * ax; PY[i] = VY[i] + h * ay; PO[i] = OM[i] + h * aw; }
@@ -604,24 +614,13 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   const double gmag = std::sqrt(gx * gx + gy * gy);
   const double* __restrict RHO = p.density.data();
   const double* __restrict Y = p.y.data();
-  const bool ext = external.enabled && external.fx.size() == n;
-  const double* EFX = ext ? external.fx.data() : nullptr;
-  const double* EFY = ext ? external.fy.data() : nullptr;
-  const double* EDR = ext ? external.drag_rate.data() : nullptr;
-  const double* EUX = ext ? external.ux.data() : nullptr;
-  const double* EUY = ext ? external.uy.data() : nullptr;
+  const ExternalView ext(external, n);
 #pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
   for (uint32_t i = 0; i < n; ++i) {
     const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
-    const double Fx = FX[i] + MS[i] * gx * bf + (ext ? EFX[i] : 0.0), Fy = FY[i] + MS[i] * gy * bf + (ext ? EFY[i] : 0.0);
+    const double Fx = FX[i] + MS[i] * gx * bf + ext.force_x(i), Fy = FY[i] + MS[i] * gy * bf + ext.force_y(i);
     const double ax = locally_damped(Fx, VX[i], alpha) * IM[i], ay = locally_damped(Fy, VY[i], alpha) * IM[i];
-    if (ext && EDR[i] > 0.0) {
-      const double k = EDR[i], inv = 1.0 / (1.0 + h * k);
-      VX[i] = (VX[i] + h * (ax + k * EUX[i])) * inv;
-      VY[i] = (VY[i] + h * (ay + k * EUY[i])) * inv;
-    } else {
-      VX[i] += h * ax; VY[i] += h * ay;
-    }
+    ext.kick(i, h, ax, ay, VX[i], VY[i]);
     OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
     const double v2 = VX[i] * VX[i] + VY[i] * VY[i];
     if (!(v2 == v2)) bad++;
