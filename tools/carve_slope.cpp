@@ -49,29 +49,18 @@ int main(int argc, char** argv) {
     sys.settings = settings;
     StateFile in = read_state(ctx.in_path, sys, {"deposit"});
     sys.time = 0.0;
-    double x0 = 1e300, x1 = -1e300;
-    for (const auto& w : sys.walls)
-      if (w.name == "left" || w.name == "right") { x0 = std::min(x0, w.a.x); x1 = std::max(x1, w.a.x); }
-    if (!(x1 > x0)) throw InputError(ctx.in_path + " has no left and right walls: carve-slope needs the deposit's box");
+    double x0 = 0, x1 = 0;
+    box_x_range(sys, ctx.in_path, x0, x1);
     validate(sp, x1 - x0);
     sys.initialize();
     const SlopeGeometry g = make_slope(sp, x0, x1);
     CarveReport rep = carve_slope(sys, g);
     std::fprintf(stderr, "carve-slope: removed %zu disks, kept %zu, zone 1: %zu disks (depth %.3f-%.3f m), face %.1f deg\n",
                  rep.removed, rep.kept, rep.zone1, rep.zone1_top_depth, rep.zone1_bottom_depth, rep.measured_face_angle);
-    sys.settings.local_damping = local_damping;
-    {
-      const double d50 = median_diameter(sys.particles);
-      const double m50 = disk_mass(0.5 * d50, sys.particles.density.empty() ? 2600.0 : sys.particles.density[0]);
-      const double wave_speed = d50 * std::sqrt(sys.settings.jiang.normal_stiffness / m50);
-      double size = 0;
-      for (const auto& w : sys.walls) size = std::max({size, std::fabs(w.b.y - w.a.y), std::fabs(w.b.x - w.a.x)});
-      const auto steps = static_cast<uint64_t>(std::ceil(relax_crossings * size / wave_speed / sys.dt()));
-      StepMeasures m = steps ? sys.advance(steps, true) : sys.measure();
-      std::fprintf(stderr, "carve-slope: relaxed %llu steps (%.3g s): unbalanced-force ratio %.2e, vmax %.3g m/s\n",
-                   (unsigned long long)steps, steps * sys.dt(), m.unbalanced_ratio(), m.max_speed);
-    }
-    sys.settings.local_damping = 0.0;
+    uint64_t steps = 0;
+    const StepMeasures m = relax_carved_slope(sys, relax_crossings, local_damping, &steps);
+    std::fprintf(stderr, "carve-slope: relaxed %llu steps (%.3g s): unbalanced-force ratio %.2e, vmax %.3g m/s\n",
+                 (unsigned long long)steps, steps * sys.dt(), m.unbalanced_ratio(), m.max_speed);
     const double angle = measure_face_angle(sys.particles, g);
     std::fprintf(stderr, "carve-slope: after re-equilibration the face is at %.1f deg\n", angle);
     StateHeader h{"carve-slope", sys.time, norm(sys.gravity), in.header.scale_N};

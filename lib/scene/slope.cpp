@@ -118,6 +118,28 @@ CarveReport carve_slope(DemSystem& sys, const SlopeGeometry& g) {
   return rep;
 }
 
+void box_x_range(const DemSystem& sys, const std::string& source, double& x0, double& x1) {
+  x0 = 1e300;
+  x1 = -1e300;
+  for (const auto& w : sys.walls)
+    if (w.name == "left" || w.name == "right") { x0 = std::min(x0, w.a.x); x1 = std::max(x1, w.a.x); }
+  if (!(x1 > x0)) throw InputError(source + " has no left and right walls: carve-slope needs the deposit's box");
+}
+
+StepMeasures relax_carved_slope(DemSystem& sys, double crossings, double local_damping, uint64_t* steps_run) {
+  const double d50 = median_diameter(sys.particles);
+  const double m50 = disk_mass(0.5 * d50, sys.particles.density.empty() ? 2600.0 : sys.particles.density[0]);
+  const double wave_speed = d50 * std::sqrt(sys.settings.jiang.normal_stiffness / m50);
+  double size = 0;
+  for (const auto& w : sys.walls) size = std::max({size, std::fabs(w.b.y - w.a.y), std::fabs(w.b.x - w.a.x)});
+  const auto steps = static_cast<uint64_t>(std::ceil(crossings * size / wave_speed / sys.dt()));
+  sys.settings.local_damping = local_damping;
+  StepMeasures m = steps ? sys.advance(steps, true) : sys.measure();
+  sys.settings.local_damping = 0.0;
+  if (steps_run) *steps_run = steps;
+  return m;
+}
+
 void write_slope(hid_t file, const SlopeGeometry& g) {
   auto grp = h5::create_group(file, "/slope");
   std::vector<double> prof;

@@ -46,6 +46,13 @@ struct CarveReport {
   double zone1_top_depth = 0, zone1_bottom_depth = 0;  // m, measured
 };
 
+// The box's inner x range from its left and right walls (InputError naming the file if absent).
+void box_x_range(const DemSystem& sys, const std::string& source, double& x0, double& x1);
+// Releases the unloading of the carved body: `crossings` elastic wave crossings of the box
+// (wave speed d50 sqrt(K_n/m_50)) with local damping; the uncemented face is not stable, so no
+// equilibrium criterion is applied (PHYSICS.md section 7 step 2-3). Returns the last measures.
+StepMeasures relax_carved_slope(DemSystem& sys, double crossings, double local_damping, uint64_t* steps_run = nullptr);
+
 // Removes disks above the surface, tags zones and monitors (sys must be initialized).
 CarveReport carve_slope(DemSystem& sys, const SlopeGeometry& g);
 // Angle of the face fitted to the highest disk of each d50-wide column between 20 and 80 % of its height.
