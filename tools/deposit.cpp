@@ -1,8 +1,12 @@
 // deposit: step 1 of the study (PHYSICS.md section 7), multilayer under-compaction of a
 // polydisperse disk assembly in a box, to rest under gravity. Writes a state of stage `deposit`.
 #include <cstdio>
+#include <filesystem>
 
 #include "core/constants.hpp"
+#include "core/error.hpp"
+#include "core/progress.hpp"
+#include "io/hdf5.hpp"
 #include "io/state_file.hpp"
 #include "params/common_params.hpp"
 #include "scene/deposit.hpp"
@@ -11,9 +15,14 @@
 
 using namespace mhslide;
 
+namespace {
+struct StopAfterCheckpoint {};
+}  // namespace
+
 int main(int argc, char** argv) {
   DepositParams p;
   DemSettings settings;
+  bool resume = false, stop_after_checkpoint = false;
   UnbondedJiangParams& law = settings.jiang;
   ToolSpec spec{"deposit", "deposit: multilayer under-compaction (UCM) of a polydisperse disk assembly in a box", {}, false};
   auto declare = [&](ParameterSet& ps, ToolContext&) {
@@ -41,6 +50,8 @@ int main(int argc, char** argv) {
     ps.real("equilibrium_max_speed", p.equilibrium_max_speed, "m/s", "Equilibrium: largest disk speed below this", 1e-9, 10);
     ps.integer("max_steps_per_layer", p.max_steps_per_layer, "-", "Step budget of one layer's compaction", 1);
     ps.integer("max_final_steps", p.max_final_steps, "-", "Step budget of the final relaxation (exceeded: exit 1)", 1);
+    ps.flag("stop_after_checkpoint", stop_after_checkpoint, "Stop after the first checkpoint without writing --out (testing resume)");
+    ps.flag("resume", resume, "Continue from <out>.checkpoint.h5 (written after each layer) if it exists, else start over");
     declare_contact_law(ps, law);
     declare_integration(ps, settings);
   };
@@ -49,7 +60,40 @@ int main(int argc, char** argv) {
     DemSystem sys;
     settings.threads = static_cast<int>(ctx.threads);
     sys.settings = settings;
-    DepositReport rep = run_deposit(sys, p);
+    // A checkpoint after every layer but the last: a paper-scale deposit takes hours.
+    const std::string checkpoint_path = checkpoint_path_for(ctx.out_path);
+    const std::string fingerprint = ctx.section + "|" + ctx.config_text + "|" + resumable_command(ctx.command_line);
+    DepositCheckpoint resumed;
+    const bool resuming = resume && std::filesystem::exists(checkpoint_path);
+    if (resume && !resuming) log_info("deposit: no checkpoint at " + checkpoint_path + "; starting from the first layer");
+    if (resuming) {
+      StateFile cf = read_state(checkpoint_path, sys, {"deposit-checkpoint"});
+      {
+        auto f = h5::open_file(checkpoint_path);
+        auto g = h5::open_group(f, "/checkpoint");
+        if (!h5::has_attribute(g, "fingerprint") || h5::read_string_attribute(g, "fingerprint") != fingerprint)
+          throw InputError("the checkpoint " + checkpoint_path + " was written with another case or options; delete it to "
+                           "start over, or rerun with the same command");
+      }
+      resumed = read_deposit_checkpoint(checkpoint_path);
+      sys.initialize();
+    }
+    auto on_layer = [&](const DepositCheckpoint& c) {
+      StateHeader h{"deposit-checkpoint", sys.time, p.gravity, 1.0};
+      write_state(checkpoint_path, sys, h, {ctx.provenance("checkpoint")}, [&](hid_t file) {
+        write_deposit_checkpoint(file, c);
+        h5::write_attribute(h5::open_group(file, "/checkpoint"), "fingerprint", fingerprint);
+      });
+      log_info("deposit: checkpoint after layer " + std::to_string(c.layers_done) + " (" + checkpoint_path + ")");
+      if (stop_after_checkpoint) throw StopAfterCheckpoint{};
+    };
+    DepositReport rep;
+    try {
+      rep = run_deposit(sys, p, on_layer, resuming ? &resumed : nullptr);
+    } catch (const StopAfterCheckpoint&) {
+      log_info("deposit: stopped after the checkpoint as asked (stop_after_checkpoint); rerun with --resume");
+      return;
+    }
     std::fprintf(stderr, "deposit: %zu disks, %ld steps of %.3g s\n", sys.particles.size(), rep.total_steps, sys.dt());
     std::fprintf(stderr, "  layer  bottom[m]  top[m]  e_i(compaction)  e(final)\n");
     for (std::size_t k = 0; k < rep.layer_void_ratio.size(); ++k)
@@ -64,6 +108,9 @@ int main(int argc, char** argv) {
     h.scale_N = 1.0;
     std::vector<ProvenanceEntry> prov{ctx.provenance("ok")};
     write_state(ctx.out_path, sys, h, prov, [&](hid_t file) { write_deposit_report(file, rep); });
+    std::error_code ec;
+    std::filesystem::remove(checkpoint_path, ec);
+    std::filesystem::remove(xdmf_path_for(checkpoint_path), ec);
   };
   return run_tool(argc, argv, spec, declare, body);
 }

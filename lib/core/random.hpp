@@ -29,6 +29,7 @@ class Random {
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   const uint64_t* state() const { return s_; }
+  void set_state(const uint64_t* s) { for (int k = 0; k < 4; ++k) s_[k] = s[k]; }
 
  private:
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

@@ -1,5 +1,7 @@
 #include "scene/deposit.hpp"
 
+#include "io/hdf5.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -103,10 +105,12 @@ double mean_overlap_ratio(const DemSystem& sys) {
   return (sum / n) / (rsum / p.size());
 }
 
-DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
+DepositReport run_deposit(DemSystem& sys, const DepositParams& p, const std::function<void(const DepositCheckpoint&)>& on_layer_done,
+                          const DepositCheckpoint* resume) {
   validate(p);
   DepositReport rep;
   Random rng(static_cast<uint64_t>(p.seed));
+  const std::vector<Wall> resumed_walls = resume ? sys.walls : std::vector<Wall>{};
   const double W = p.box_width, x0 = 0.0, x1 = W;
   const double r_max = 0.5 * p.psd.d_max;
   // Side walls reach well above the deposit while layers are poured; cut back to box_height at the end.
@@ -123,8 +127,20 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
   double base = 0.0;  // bottom of the current layer (target top of the previous one)
   uint64_t next_id = sys.particles.size() ? sys.particles.next_id() : 1;
   Progress prog("deposit", static_cast<double>(p.layers));
+  long first_layer = 1;
+  if (resume) {
+    if (resumed_walls.size() != piston + 1)
+      throw InputError("the deposit checkpoint's walls are not the box and piston; delete the checkpoint to start over");
+    sys.walls = resumed_walls;
+    rep = resume->report;
+    base = resume->base;
+    next_id = resume->next_id;
+    rng.set_state(resume->rng_state);
+    first_layer = resume->layers_done + 1;
+    log_info("deposit: resuming after layer " + std::to_string(resume->layers_done) + " of " + std::to_string(p.layers));
+  }
 
-  for (long layer = 1; layer <= p.layers; ++layer) {
+  for (long layer = first_layer; layer <= p.layers; ++layer) {
     const double U = p.layers > 1 ? p.undercompaction_ratio * static_cast<double>(p.layers - layer) / (p.layers - 1) : 0.0;
     const double e_i = p.target_void_ratio * (1.0 + U);
     const double target_top = base + layer_solid * (1.0 + e_i) / W;
@@ -210,6 +226,15 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
     rep.layer_steps.push_back(steps);
     rep.total_steps += steps;
     base = target_top;
+    if (on_layer_done && layer < p.layers) {
+      DepositCheckpoint c;
+      c.layers_done = layer;
+      c.base = base;
+      c.next_id = next_id;
+      for (int k = 0; k < 4; ++k) c.rng_state[k] = rng.state()[k];
+      c.report = rep;
+      on_layer_done(c);
+    }
   }
 
   // Final relaxation under gravity with the study's friction, piston gone.
@@ -263,6 +288,43 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p) {
   rep.mean_overlap_ratio = mean_overlap_ratio(sys);
   prog.finish();
   return rep;
+}
+
+void write_deposit_checkpoint(hid_t file, const DepositCheckpoint& c) {
+  auto g = h5::create_group(file, "/checkpoint");
+  h5::write_int_attribute(g, "layers_done", c.layers_done);
+  h5::write_attribute(g, "base", c.base);
+  h5::write_uint_attribute(g, "next_id", c.next_id);
+  h5::write_1d(g, "rng_state", std::vector<uint64_t>(c.rng_state, c.rng_state + 4));
+  h5::write_1d(g, "layer_bottom", c.report.layer_bottom);
+  h5::write_1d(g, "layer_top", c.report.layer_top);
+  h5::write_1d(g, "layer_target_void_ratio", c.report.layer_target_void_ratio);
+  std::vector<int64_t> steps(c.report.layer_steps.begin(), c.report.layer_steps.end());
+  std::vector<double> steps_d(steps.begin(), steps.end());
+  h5::write_1d(g, "layer_steps", steps_d);
+  h5::write_int_attribute(g, "total_steps", c.report.total_steps);
+  h5::write_attribute(g, "complete", static_cast<int64_t>(1));
+}
+
+DepositCheckpoint read_deposit_checkpoint(const std::string& path) {
+  auto f = h5::open_file(path);
+  if (!h5::exists(f, "/checkpoint"))
+    throw InputError(path + " is not a deposit checkpoint (no /checkpoint); delete it or run without --resume");
+  auto g = h5::open_group(f, "/checkpoint");
+  if (!h5::has_attribute(g, "complete")) throw InputError(path + " is an incomplete checkpoint; delete it to start over");
+  DepositCheckpoint c;
+  c.layers_done = h5::read_int_attribute(g, "layers_done");
+  c.base = h5::read_double_attribute(g, "base");
+  c.next_id = h5::read_uint_attribute(g, "next_id");
+  const auto rs = h5::read_1d<uint64_t>(g, "rng_state");
+  if (rs.size() != 4) throw InputError(path + ": /checkpoint/rng_state must hold 4 integers; delete the checkpoint");
+  for (int k = 0; k < 4; ++k) c.rng_state[k] = rs[k];
+  c.report.layer_bottom = h5::read_1d<double>(g, "layer_bottom");
+  c.report.layer_top = h5::read_1d<double>(g, "layer_top");
+  c.report.layer_target_void_ratio = h5::read_1d<double>(g, "layer_target_void_ratio");
+  for (double v : h5::read_1d<double>(g, "layer_steps")) c.report.layer_steps.push_back(static_cast<long>(v));
+  c.report.total_steps = h5::read_int_attribute(g, "total_steps");
+  return c;
 }
 
 }  // namespace mhslide

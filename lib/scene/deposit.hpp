@@ -5,6 +5,8 @@
 // generated loose above the previous layer and pressed by a servo piston to e_i = e_t (1 + U_i),
 // U_i = U_1 (n_L - i)/(n_L - 1), so lower layers are left looser and are densified by the
 // compaction of the layers above. Then the piston is removed and the deposit relaxes to rest.
+#include <hdf5.h>
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -51,8 +53,25 @@ struct DepositReport {
   long total_steps = 0;
 };
 
+// The deposition's own state after a completed layer: with the system's state file it is all the
+// next layer depends on, so a deposit resumed from it continues as if uninterrupted.
+struct DepositCheckpoint {
+  long layers_done = 0;
+  double base = 0;      // m, the bottom of the next layer
+  uint64_t next_id = 1;
+  uint64_t rng_state[4] = {0, 0, 0, 0};
+  DepositReport report; // layer_* and total_steps so far
+};
+
 void validate(const DepositParams& p);
-DepositReport run_deposit(DemSystem& sys, const DepositParams& p);
+// on_layer_done, if set, is called after each layer but the last with the system in the
+// checkpoint state; resume, if given, continues after its layers_done (sys read from the
+// checkpoint's state file and initialized).
+DepositReport run_deposit(DemSystem& sys, const DepositParams& p,
+                          const std::function<void(const DepositCheckpoint&)>& on_layer_done = {},
+                          const DepositCheckpoint* resume = nullptr);
+void write_deposit_checkpoint(hid_t file, const DepositCheckpoint& c);
+DepositCheckpoint read_deposit_checkpoint(const std::string& path);
 
 // Void ratio of the disks whose area lies in [x0,x1]x[y0,y1], by exact-in-the-limit sampling on a
 // regular grid of spacing h (area inside any disk / window area).

@@ -167,4 +167,27 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
   }
 }
 
+std::string checkpoint_path_for(const std::string& out) {
+  std::string base = out;
+  if (base.size() > 3 && base.substr(base.size() - 3) == ".h5") base.resize(base.size() - 3);
+  return base + ".checkpoint.h5";
+}
+
+std::string resumable_command(const std::string& command) {
+  std::istringstream ss(command);
+  std::string tok, out;
+  bool skip_next = false;
+  bool first = true;
+  while (ss >> tok) {
+    if (first) { first = false; continue; }  // the executable's path
+    if (skip_next) { skip_next = false; continue; }
+    const std::string key = tok.substr(0, tok.find('='));
+    const bool with_value = tok.find('=') == std::string::npos;
+    if (key == "--resume" || key == "--stop_after_checkpoint" || key == "--stop-after-checkpoint") continue;
+    if (key == "--threads" || key == "--checkpoint_minutes" || key == "--checkpoint-minutes") { skip_next = with_value; continue; }
+    out += tok + " ";
+  }
+  return out;
+}
+
 }  // namespace mhslide

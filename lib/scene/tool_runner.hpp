@@ -32,6 +32,12 @@ struct ToolContext {
 
 std::string iso8601_now();
 
+// Checkpoints of long stages: <out without .h5>.checkpoint.h5.
+std::string checkpoint_path_for(const std::string& out_path);
+// The command line less the options that may differ between a run and its resumption (--resume,
+// --threads, --checkpoint_minutes, --stop_after_checkpoint): part of a checkpoint's fingerprint.
+std::string resumable_command(const std::string& command_line);
+
 int run_tool(int argc, char** argv, const ToolSpec& spec,
              const std::function<void(ParameterSet&, ToolContext&)>& declare,
              const std::function<void(ToolContext&)>& body);
