@@ -50,6 +50,8 @@ foreach(tool deposit carve-slope consolidate calibrate-biaxial shake-couple dem-
   add_executable(${tool} tools/${src}.cpp)
   target_link_libraries(${tool} PRIVATE mhslide)
 endforeach()
+add_executable(postprocess tools/postprocess.cpp)
+target_link_libraries(postprocess PRIVATE mhslide)
 
 if(MHSLIDE_TESTS)
   find_package(Catch2 2 REQUIRED)

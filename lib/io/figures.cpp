@@ -16,6 +16,10 @@ namespace {
 std::string quote(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
+    if (c == '\n') {  // a line break in a title or label
+      out += "\\n";
+      continue;
+    }
     if (c == '"' || c == '\\') out += '\\';
     out += c;
   }
@@ -44,7 +48,9 @@ std::string base_of(const std::string& path) {
 
 }  // namespace
 
-void write_csv(const std::string& path, const Table& t) {
+void write_csv(const std::string& path, const Table& t) { write_csv_blocks(path, t, 0); }
+
+void write_csv_blocks(const std::string& path, const Table& t, std::size_t block_rows) {
   std::ofstream f(path);
   if (!f) throw InputError("cannot write " + path + ": check that the folder exists and is writable");
   for (std::size_t c = 0; c < t.names.size(); ++c) f << (c ? "," : "") << t.names[c];
@@ -66,16 +72,37 @@ void write_csv(const std::string& path, const Table& t) {
       }
     }
     f << "\n";
+    if (block_rows > 0 && (r + 1) % block_rows == 0) f << "\n";
   }
   if (!f) throw InputError("writing " + path + " failed (disk full?)");
 }
 
 namespace {
+thread_local ImageFormat current_format = ImageFormat::png;
+bool ends_with(const std::string& s, const std::string& tail) {
+  return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
+}
+}  // namespace
+
+void set_image_format(ImageFormat f) { current_format = f; }
+ImageFormat image_format() { return current_format; }
+
+std::string image_name(const std::string& png_name) {
+  if (current_format == ImageFormat::svg && ends_with(png_name, ".png"))
+    return png_name.substr(0, png_name.size() - 4) + ".svg";
+  return png_name;
+}
+
+namespace {
 
 void header(std::ostringstream& s, const std::string& png, int width, int height) {
+  const std::string out = image_name(png);
   s << "# gnuplot script written by mhslide; run `gnuplot <this file>` in this folder.\n";
-  s << "set terminal pngcairo size " << width << "," << height << " enhanced font 'Sans,11'\n";
-  s << "set output " << quote(png) << "\n";
+  if (ends_with(out, ".svg"))
+    s << "set terminal svg size " << width << "," << height << " enhanced font 'Sans,11' background '#ffffff'\n";
+  else
+    s << "set terminal pngcairo size " << width << "," << height << " enhanced font 'Sans,11'\n";
+  s << "set output " << quote(out) << "\n";
   s << "set datafile separator ','\n";
   s << "set key autotitle columnhead\n";
 }
@@ -98,7 +125,14 @@ void body(std::ostringstream& s, const Plot& p) {
   for (std::size_t k = 0; k < p.series.size(); ++k) {
     const auto& ser = p.series[k];
     if (k) s << ", \\\n     ";
-    s << quote(ser.csv) << " using " << ser.x << ":" << ser.y << (ser.right_axis ? " axes x1y2" : "") << " with "
+    if (ser.csv.empty()) {  // a key entry only (gnuplot 5.4 keyentry)
+      s << "keyentry with " << ser.style << " title " << quote(ser.title);
+      continue;
+    }
+    s << quote(ser.csv) << " using ";
+    if (ser.columns.empty()) s << ser.x << ":" << ser.y;
+    else s << ser.columns;
+    s << (ser.right_axis ? " axes x1y2" : "") << " with "
       << ser.style << " title " << quote(ser.title);
   }
   s << "\n";
