@@ -32,4 +32,13 @@ struct BondState {
   double width = 0;  // B, m
 };
 
+// Energy stored in the bond's springs (normal, shear and, for an MH bond, rolling), J/m.
+inline double bond_spring_energy(const BondState& b) {
+  double e = 0.0;
+  if (b.normal_stiffness > 0.0) e += 0.5 * b.normal_force * b.normal_force / b.normal_stiffness;
+  if (b.shear_stiffness > 0.0) e += 0.5 * b.shear_force * b.shear_force / b.shear_stiffness;
+  if (b.rolling_stiffness > 0.0) e += 0.5 * b.moment * b.moment / b.rolling_stiffness;
+  return e;
+}
+
 }  // namespace mhslide

@@ -33,10 +33,14 @@ inline void hand_over_broken_bond(const UnbondedJiangParams& p, const BondState&
   h.rolling_moment = b.kind == kMhBond ? std::copysign(std::min(std::fabs(b.moment), cap), b.moment) : 0.0;
 }
 
+// kLedger = true also fills the energy terms of ContactForces (an intact bond's springs are elastic:
+// only its dashpots dissipate; a break books breakage); the forces are the same bits either way.
+template <bool kLedger = false>
 inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h,
                                   BondState* bonds) {
-  if (h.bond < 0) return unbonded_jiang(p, k, h);
+  if (h.bond < 0) return unbonded_jiang<kLedger>(p, k, h);
   BondState& b = bonds[h.bond];
+  [[maybe_unused]] const BondState before = kLedger ? b : BondState{};
   const BreakMode mode = b.kind == kContactBond ? contact_bond_update(b, k.overlap, k.shear_increment)
                                                 : mh_bond_update(b, k.overlap, k.shear_increment, k.rotation_increment);
   if (mode == kNoBreak) {
@@ -48,9 +52,15 @@ inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKin
     f.normal = b.normal_force + nv;
     f.shear = b.shear_force + sv;
     f.moment = b.moment + mv;
+    f.normal_viscous = nv;
+    f.shear_viscous = sv;
+    f.moment_viscous = mv;
     f.dissipated_power = nv * k.overlap_rate - sv * k.shear_rate - mv * k.rotation_rate;
     return f;
   }
+  // The overlap increment of this step, exact from the bond's normal spring.
+  [[maybe_unused]] const double d_overlap =
+      kLedger && b.normal_stiffness > 0.0 ? (b.normal_force - before.normal_force) / b.normal_stiffness : 0.0;
   hand_over_broken_bond(p, b, k, mode, h);
   const int32_t kind = b.kind;
   b.kind = kUnbonded;
@@ -58,10 +68,31 @@ inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKin
   ContactKinematics k0 = k;
   k0.shear_increment = 0.0;
   k0.rotation_increment = 0.0;
-  ContactForces f = unbonded_jiang(p, k0, h);
+  ContactForces f = unbonded_jiang<kLedger>(p, k0, h);
+  // Released by the break: what the bond's springs stored at the start of this step, plus the work
+  // the forces actually applied (the bond's before, the handed-over springs' after: the trapezoid
+  // the kicks integrate) did on the contact over the step, less what the unbonded springs carry on.
+  // This is the bond energy at the break in step with the integrator: booking the springs' energy
+  // at this step's end instead (the broken trial state, never applied) would overstate the loss by
+  // (F_bond - F_after) du / 2, a first-order error at fast breaks. It can be negative when the
+  // hand-over loads the unbonded spring beyond the bond's (K_n delta > K_n^b (delta - delta_z)).
+  if constexpr (kLedger) {
+    const double fn = f.normal - f.normal_viscous, fs = f.shear - f.shear_viscous, m = f.moment - f.moment_viscous;
+    const double work = 0.5 * ((before.normal_force + fn) * d_overlap - (before.shear_force + fs) * k.shear_increment -
+                               (before.moment + m) * k.rotation_increment);
+    f.breakage = bond_spring_energy(before) + work - unbonded_jiang_energy(p, k.overlap, k.common_radius, h);
+  }
   f.broken = mode;
   f.broken_kind = kind;
   return f;
+}
+
+// Elastic energy of a contact that may be cemented: the bond's springs while intact, else the
+// unbonded ones, J/m.
+inline double bonded_jiang_energy(const UnbondedJiangParams& p, double overlap, double common_radius,
+                                  const ContactHistory& h, const BondState* bonds) {
+  if (h.bond >= 0 && bonds && bonds[h.bond].kind != kUnbonded) return bond_spring_energy(bonds[h.bond]);
+  return unbonded_jiang_energy(p, overlap, common_radius, h);
 }
 
 }  // namespace mhslide

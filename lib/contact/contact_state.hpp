@@ -31,9 +31,33 @@ struct ContactForces {
   double normal = 0;  // on j along n (repulsive positive), N/m
   double shear = 0;   // on j along t, N/m
   double moment = 0;  // +moment on i, -moment on j, N m/m
-  double dissipated_power = 0;  // by dashpots and sliding over this step / dt, W/m (energy ledger)
+  // Power of the dashpots alone (normal, shear, rolling) at the dashpot velocities, W/m. Sliding,
+  // plastic loading and rolling slip are not in it (they are the energy terms below).
+  double dissipated_power = 0;
+  // The dashpot parts of normal, shear and moment (already included in them). The energy ledger
+  // books their work in the kicks, with the velocities the integrator actually uses.
+  double normal_viscous = 0, shear_viscous = 0, moment_viscous = 0;
+  // Energy dissipated over this step by the spring parts, J/m. Filled only by the ledger
+  // instantiations of the laws (template argument true); zero otherwise.
+  double friction = 0;    // Coulomb sliding: mean of old and new shear force x slip increment
+  double hysteresis = 0;  // plastic normal loading (K_n vs K_un)
+  double rolling = 0;     // rolling-cap slip: mean of old and new moment x slip rotation
+  double breakage = 0;    // bond spring energy released by a break, less what the unbonded springs take over
   int32_t broken = 0;           // BreakMode of a bond that broke this step (0: none)
   int32_t broken_kind = 0;      // the kind of that bond
 };
+
+// Energy stored in a linear spring carrying force (or moment) f with stiffness k: f^2/(2k), J/m.
+inline double spring_energy(double stiffness, double force) {
+  return stiffness > 0.0 ? 0.5 * force * force / stiffness : 0.0;
+}
+
+// Energy dissipated by one update of an incremental spring with a cap (Coulomb or rolling): the
+// trial force old - k du was cut back to new, so the slip increment is (trial - new)/k; the
+// energy is the mean of the old and new forces times that slip (PFC's slip-energy convention, the
+// trapezoid the velocity-Verlet kicks integrate the spring force with). Zero when not capped.
+inline double capped_spring_slip_energy(double stiffness, double old_force, double trial_force, double new_force) {
+  return stiffness > 0.0 ? 0.5 * (old_force + new_force) * (trial_force - new_force) / stiffness : 0.0;
+}
 
 }  // namespace mhslide

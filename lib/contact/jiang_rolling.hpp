@@ -19,6 +19,12 @@ inline double jiang_rolling_cap(const JiangRollingParams& p, double common_radiu
   return normal_force * p.rolling_width_ratio * common_radius / 6.0;
 }
 
+// Energy stored in the rolling spring, M^2 / (2 K_m), J/m.
+inline double jiang_rolling_energy(const JiangRollingParams& p, double common_radius, double moment) {
+  const double k = jiang_rolling_stiffness(p, common_radius);
+  return k > 0.0 ? 0.5 * moment * moment / k : 0.0;
+}
+
 // M <- M - K_m dtheta, then capped; returns true while at the cap (rolling).
 inline bool jiang_rolling_update(const JiangRollingParams& p, double common_radius, double rotation_increment,
                                  double normal_force, double& moment) {

@@ -18,16 +18,34 @@ struct LinearPeerParams {
   double critical_stiffness() const { return std::max(normal_stiffness, 3.0 * shear_stiffness); }
 };
 
+// kLedger = true also fills ContactForces::friction; the forces are the same bits either way.
+template <bool kLedger = false>
 inline ContactForces linear_peer(const LinearPeerParams& p, const ContactKinematics& k, ContactHistory& h) {
   ContactForces f;
   const double eta = 2.0 * p.damping_ratio * std::sqrt(p.normal_stiffness * k.effective_mass);
-  f.normal = p.normal_stiffness * k.overlap + eta * k.overlap_rate;
+  f.normal_viscous = eta * k.overlap_rate;
+  f.normal = p.normal_stiffness * k.overlap + f.normal_viscous;
+  [[maybe_unused]] const double shear_before = h.shear_force;
   h.shear_force -= p.shear_stiffness * k.shear_increment;
   const double cap = p.friction * std::fabs(f.normal);
-  if (std::fabs(h.shear_force) > cap) h.shear_force = std::copysign(cap, h.shear_force);
+  if (std::fabs(h.shear_force) > cap) {
+    if constexpr (kLedger) {
+      const double trial = h.shear_force;
+      h.shear_force = std::copysign(cap, h.shear_force);
+      f.friction = capped_spring_slip_energy(p.shear_stiffness, shear_before, trial, h.shear_force);
+    } else {
+      h.shear_force = std::copysign(cap, h.shear_force);
+    }
+  }
   f.shear = h.shear_force;
-  f.dissipated_power = eta * k.overlap_rate * k.overlap_rate;
+  f.dissipated_power = eta * k.overlap_rate * k.overlap_rate;  // the normal dashpot's alone
   return f;
+}
+
+// Elastic energy of the peer law's springs (normal k_n delta^2/2, tangential), J/m.
+inline double linear_peer_energy(const LinearPeerParams& p, double overlap, const ContactHistory& h) {
+  return (overlap > 0.0 ? 0.5 * p.normal_stiffness * overlap * overlap : 0.0) +
+         spring_energy(p.shear_stiffness, h.shear_force);
 }
 
 }  // namespace mhslide

@@ -29,9 +29,13 @@ struct UnbondedJiangParams {
   double critical_stiffness() const { return std::max(normal_stiffness / plastic_ratio, 3.0 * shear_stiffness); }
 };
 
+// kLedger = true also fills the energy terms of ContactForces (friction, hysteresis, rolling);
+// the forces and the history are the same bits either way.
+template <bool kLedger = false>
 inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h) {
   ContactForces f;
   const HystereticNormalParams np{p.normal_stiffness, p.plastic_ratio};
+  [[maybe_unused]] const double max_overlap_before = h.max_overlap;
   const double elastic_normal = hysteretic_normal_force(np, k.overlap, h.max_overlap);
   const DashpotCoefficients c = viscous_dashpot_coefficients(
       {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, p.normal_stiffness, p.shear_stiffness,
@@ -44,6 +48,7 @@ inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactK
     normal = 0.0;
   }
 
+  [[maybe_unused]] const double shear_before = h.shear_force;
   const bool sliding = tangential_coulomb_update({p.shear_stiffness, p.friction}, k.shear_increment, elastic_normal,
                                                  h.shear_force);
   // A slack contact (no elastic normal force) transmits nothing, dashpots included.
@@ -52,17 +57,45 @@ inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactK
 
   double moment_viscous = 0.0;
   if (p.rolling_width_ratio > 0.0) {
-    jiang_rolling_update({p.normal_stiffness, p.rolling_width_ratio}, k.common_radius, k.rotation_increment,
-                         elastic_normal, h.rolling_moment);
+    const JiangRollingParams rp{p.normal_stiffness, p.rolling_width_ratio};
+    [[maybe_unused]] const double moment_before = h.rolling_moment;
+    [[maybe_unused]] const bool rolling = jiang_rolling_update(rp, k.common_radius, k.rotation_increment, elastic_normal, h.rolling_moment);
     moment_viscous = loaded ? -c.rolling * k.rotation_rate : 0.0;
+    if constexpr (kLedger) {
+      if (rolling) {
+        const double km = jiang_rolling_stiffness(rp, k.common_radius);
+        f.rolling = capped_spring_slip_energy(km, moment_before, moment_before - km * k.rotation_increment,
+                                              h.rolling_moment);
+      }
+    }
+  }
+  if constexpr (kLedger) {
+    f.hysteresis = hysteretic_loading_dissipation(np, k.overlap, max_overlap_before);
+    if (sliding)
+      f.friction = capped_spring_slip_energy(p.shear_stiffness, shear_before,
+                                             shear_before - p.shear_stiffness * k.shear_increment, h.shear_force);
   }
 
   f.normal = normal;
   f.shear = h.shear_force + shear_viscous;
   f.moment = h.rolling_moment + moment_viscous;
-  // Power of the dashpots (always dissipative); friction and hysteresis are booked by the ledger.
+  f.normal_viscous = normal_viscous;
+  f.shear_viscous = shear_viscous;
+  f.moment_viscous = moment_viscous;
+  // Power of the dashpots (always dissipative); friction and hysteresis are the energy terms above.
   f.dissipated_power = normal_viscous * k.overlap_rate - shear_viscous * k.shear_rate - moment_viscous * k.rotation_rate;
   return f;
+}
+
+// Elastic energy stored in an unbonded contact's springs (hysteretic normal on its current branch,
+// tangential, rolling), J/m, for the current overlap and history.
+inline double unbonded_jiang_energy(const UnbondedJiangParams& p, double overlap, double common_radius,
+                                    const ContactHistory& h) {
+  double e = hysteretic_normal_energy({p.normal_stiffness, p.plastic_ratio}, overlap, h.max_overlap) +
+             spring_energy(p.shear_stiffness, h.shear_force);
+  if (p.rolling_width_ratio > 0.0)
+    e += jiang_rolling_energy({p.normal_stiffness, p.rolling_width_ratio}, common_radius, h.rolling_moment);
+  return e;
 }
 
 }  // namespace mhslide

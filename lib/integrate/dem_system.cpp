@@ -33,19 +33,34 @@ inline int omp_thread_id() {
 #endif
 }
 
-// Adapters so the kernel can call either law through one interface.
+// Adapters so the kernel can call either law through one interface. kLedger selects the law's
+// instantiation that also reports its energy terms. release() books the springs of an unbonded
+// contact whose disks separate (its history is dropped: the stored shear and rolling energy goes).
+template <bool kLedger>
 struct JiangLaw {
   UnbondedJiangParams p;
-  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return unbonded_jiang(p, k, h); }
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return unbonded_jiang<kLedger>(p, k, h); }
+  void release(const ContactHistory& h, double common_radius, double& friction, double& rolling) const {
+    friction += spring_energy(p.shear_stiffness, h.shear_force);
+    if (p.rolling_width_ratio > 0.0)
+      rolling += jiang_rolling_energy({p.normal_stiffness, p.rolling_width_ratio}, common_radius, h.rolling_moment);
+  }
 };
-struct JiangBondedLaw {
-  UnbondedJiangParams p;
+template <bool kLedger>
+struct JiangBondedLaw : JiangLaw<kLedger> {
   BondState* bonds;
-  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return bonded_jiang(p, k, h, bonds); }
+  JiangBondedLaw(const UnbondedJiangParams& law, BondState* b) : JiangLaw<kLedger>{law}, bonds(b) {}
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const {
+    return bonded_jiang<kLedger>(this->p, k, h, bonds);
+  }
 };
+template <bool kLedger>
 struct PeerLaw {
   LinearPeerParams p;
-  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return linear_peer(p, k, h); }
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return linear_peer<kLedger>(p, k, h); }
+  void release(const ContactHistory& h, double, double& friction, double&) const {
+    friction += spring_energy(p.shear_stiffness, h.shear_force);
+  }
 };
 
 }  // namespace
@@ -124,7 +139,7 @@ void DemSystem::evaluate_forces_frozen_history() {
   // springs nor break (and log) it, or the restored history would point at a broken bond.
   auto saved_bonds = bonds;
   const std::size_t saved_breaks = breaks.size();
-  compute_forces_dispatch();
+  compute_forces_dispatch(/*book=*/false);  // the ledger keeps the dashpot forces, books nothing
   contacts.history.swap(saved);
   contacts.wall_history.swap(saved_w);
   bonds.swap(saved_bonds);
@@ -304,6 +319,7 @@ void DemSystem::rebuild_neighbors() {
   }
   c.wall_history.assign(c.wall_id.size(), ContactHistory{});
   for (auto& w : walls) w.displacement_since_build = {};
+  dash_valid_ = false;  // the ledger's per-disk dashpot forces are in the old order
 
   // 5. Carry the history over.
   import_contacts(old);
@@ -364,8 +380,8 @@ std::size_t DemSystem::remove_particles(const std::vector<uint8_t>& keep) {
   return gone;
 }
 
-template <class Law>
-void DemSystem::compute_forces(const Law& law) {
+template <bool kLedger, class Law>
+void DemSystem::compute_forces(const Law& law, bool book) {
   auto& p = particles;
   auto& c = contacts;
   const uint32_t n = static_cast<uint32_t>(p.size());
@@ -375,6 +391,14 @@ void DemSystem::compute_forces(const Law& law) {
   const double time = this->time + dt_;  // the forces are those at the end of the step
   if (wall_reaction_thread_.size() != static_cast<std::size_t>(nthreads)) wall_reaction_thread_.assign(nthreads, {});
   for (auto& v : wall_reaction_thread_) v.assign(walls.size(), Vec2{});
+  if constexpr (kLedger) {
+    if (dash_ghosts_.size() != static_cast<std::size_t>(nthreads)) dash_ghosts_.assign(nthreads, {});
+    if (wall_dash_thread_.size() != static_cast<std::size_t>(nthreads)) wall_dash_thread_.assign(nthreads, {});
+    for (auto& v : wall_dash_thread_) v.assign(walls.size(), Vec2{});
+    if (ledger_thread_.size() != static_cast<std::size_t>(nthreads)) ledger_thread_.assign(nthreads, {});
+    for (auto& v : ledger_thread_) v = LedgerSums{};
+    dash_.resize(n);
+  }
   const double dt = dt_;
   const bool predicted = settings.dashpot_velocity == DashpotVelocity::predicted;
   const double* __restrict rvx = predicted ? p.vx_pred.data() : p.vx.data();
@@ -390,6 +414,7 @@ void DemSystem::compute_forces(const Law& law) {
   double* __restrict FX = p.fx.data();
   double* __restrict FY = p.fy.data();
   double* __restrict TQ = p.torque.data();
+  [[maybe_unused]] Dash* __restrict DS = dash_.data();
   const uint32_t* __restrict start = c.start.data();
   const uint32_t* __restrict partner = c.partner.data();
   ContactHistory* __restrict hist = c.history.data();
@@ -409,12 +434,23 @@ void DemSystem::compute_forces(const Law& law) {
     auto& wreact = wall_reaction_thread_[tid];
     auto& breaks = breaks_thread_[tid];
     breaks.clear();
+    // Ledger: this thread's energy sums and dashpot contributions to later threads' disks.
+    [[maybe_unused]] double e_friction = 0, e_hysteresis = 0, e_rolling = 0, e_breakage = 0;
+    [[maybe_unused]] std::vector<Ghost>* dghosts = nullptr;
+    [[maybe_unused]] std::vector<Vec2>* wdash = nullptr;
+    if constexpr (kLedger) {
+      dghosts = &dash_ghosts_[tid];
+      dghosts->clear();
+      wdash = &wall_dash_thread_[tid];
+      for (uint32_t i = i0; i < i1; ++i) DS[i] = Dash{0.0, 0.0, 0.0};
+    }
     for (uint32_t i = i0; i < i1; ++i) { FX[i] = 0; FY[i] = 0; TQ[i] = 0; }
     for (uint32_t i = i0; i < i1; ++i) {
       const double xi = X[i], yi = Y[i], ri = R[i], mi = M[i];
       const double vxi = VX[i], vyi = VY[i], omi = OM[i];
       const double rvxi = rvx[i], rvyi = rvy[i], romi = rom[i];
       double fxi = 0, fyi = 0, tqi = 0;
+      [[maybe_unused]] double dfxi = 0, dfyi = 0, dtqi = 0;
       for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
         const uint32_t j = partner[e];
         const double dx = X[j] - xi, dy = Y[j] - yi;
@@ -422,7 +458,10 @@ void DemSystem::compute_forces(const Law& law) {
         const double d2 = dx * dx + dy * dy;
         ContactHistory& h = hist[e];
         if (d2 >= rsum * rsum && h.bond < 0) {  // a bond holds its disks also across a gap
-          if (history_is_active(h)) h = ContactHistory{};
+          if (history_is_active(h)) {
+            if constexpr (kLedger) law.release(h, 2.0 * ri * rj / rsum, e_friction, e_rolling);
+            h = ContactHistory{};
+          }
           continue;
         }
         const double d = std::sqrt(d2);
@@ -447,6 +486,17 @@ void DemSystem::compute_forces(const Law& law) {
         fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
         if (j < i1) { FX[j] += Fx; FY[j] += Fy; TQ[j] += tqj; }
         else ghosts.push_back({j, Fx, Fy, tqj});
+        if constexpr (kLedger) {
+          e_friction += f.friction;
+          e_hysteresis += f.hysteresis;
+          e_rolling += f.rolling;
+          e_breakage += f.breakage;
+          const double Vx = f.normal_viscous * nx + f.shear_viscous * tx, Vy = f.normal_viscous * ny + f.shear_viscous * ty;
+          const double vtqj = -rj * f.shear_viscous - f.moment_viscous;
+          dfxi -= Vx; dfyi -= Vy; dtqi += -ri * f.shear_viscous + f.moment_viscous;
+          if (j < i1) { DS[j].fx += Vx; DS[j].fy += Vy; DS[j].tq += vtqj; }
+          else dghosts->push_back({j, Vx, Vy, vtqj});
+        }
         if (stress) { sxx += dx * Fx; sxy += dx * Fy; syx += dy * Fx; syy += dy * Fy; }
         force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
@@ -459,7 +509,10 @@ void DemSystem::compute_forces(const Law& law) {
         const Vec2 q = closest_point_on_segment(wall.a, wall.b, {xi, yi});
         const double dx = q.x - xi, dy = q.y - yi, d2 = dx * dx + dy * dy;
         if (d2 >= ri * ri || d2 == 0.0) {
-          if (history_is_active(h)) h = ContactHistory{};
+          if (history_is_active(h)) {
+            if constexpr (kLedger) law.release(h, ri, e_friction, e_rolling);
+            h = ContactHistory{};
+          }
           continue;
         }
         const double d = std::sqrt(d2), inv = 1.0 / d;
@@ -479,15 +532,32 @@ void DemSystem::compute_forces(const Law& law) {
         if (wall.frictionless) {  // normal force only
           f.shear = f.moment = 0.0;
           h.shear_force = h.rolling_moment = 0.0;
+          // The shear and rolling springs never act: nothing slips, no dashpot works.
+          f.shear_viscous = f.moment_viscous = 0.0;
+          f.friction = f.rolling = 0.0;
         }
         const double Fx = f.normal * nx + f.shear * tx, Fy = f.normal * ny + f.shear * ty;
         fxi -= Fx; fyi -= Fy; tqi += -ri * f.shear + f.moment;
         wreact[w].x += Fx; wreact[w].y += Fy;
+        if constexpr (kLedger) {
+          e_friction += f.friction;
+          e_hysteresis += f.hysteresis;
+          e_rolling += f.rolling;
+          e_breakage += f.breakage;
+          const double Vx = f.normal_viscous * nx + f.shear_viscous * tx, Vy = f.normal_viscous * ny + f.shear_viscous * ty;
+          dfxi -= Vx; dfyi -= Vy; dtqi += -ri * f.shear_viscous + f.moment_viscous;
+          (*wdash)[w].x += Vx; (*wdash)[w].y += Vy;
+        }
         if (stress) { sxx += dx * Fx; sxy += dx * Fy; syx += dy * Fx; syy += dy * Fy; }
         force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
       }
       FX[i] += fxi; FY[i] += fyi; TQ[i] += tqi;
+      if constexpr (kLedger) { DS[i].fx += dfxi; DS[i].fy += dfyi; DS[i].tq += dtqi; }
+    }
+    if constexpr (kLedger) {
+      auto& sums = ledger_thread_[tid].s;
+      sums[0] = e_friction; sums[1] = e_hysteresis; sums[2] = e_rolling; sums[3] = e_breakage;
     }
   }
   // Contributions to particles owned by later threads, applied in a fixed order.
@@ -497,6 +567,27 @@ void DemSystem::compute_forces(const Law& law) {
     Vec2 s{};
     for (int t = 0; t < nthreads; ++t) s = s + wall_reaction_thread_[t][w];
     walls[w].reaction = s;
+  }
+  if constexpr (kLedger) {
+    for (int t = 0; t < nthreads; ++t)
+      for (const auto& g : dash_ghosts_[t]) { DS[g.j].fx += g.fx; DS[g.j].fy += g.fy; DS[g.j].tq += g.tq; }
+    wall_dash_.assign(walls.size(), Vec2{});
+    for (std::size_t w = 0; w < walls.size(); ++w)
+      for (int t = 0; t < nthreads; ++t) wall_dash_[w] = wall_dash_[w] + wall_dash_thread_[t][w];
+    dash_valid_ = true;
+    if (book) {
+      double fr = 0, hy = 0, ro = 0, br = 0;
+      for (int t = 0; t < nthreads; ++t) {
+        const auto& sums = ledger_thread_[t].s;
+        fr += sums[0]; hy += sums[1]; ro += sums[2]; br += sums[3];
+      }
+      energy.friction += fr;
+      energy.hysteresis += hy;
+      energy.rolling += ro;
+      energy.bond_breakage += br;
+    }
+  } else {
+    dash_valid_ = false;
   }
   contact_force_sum_ = force_sum;
   touching_ = touching;
@@ -511,10 +602,16 @@ void DemSystem::compute_forces(const Law& law) {
     }
 }
 
-void DemSystem::compute_forces_dispatch() {
-  if (settings.law == ContactLaw::linear_peer) compute_forces(PeerLaw{settings.peer});
-  else if (bonds.empty()) compute_forces(JiangLaw{settings.jiang});
-  else compute_forces(JiangBondedLaw{settings.jiang, bonds.data()});
+void DemSystem::compute_forces_dispatch(bool book) {
+  if (energy.enabled) {
+    if (settings.law == ContactLaw::linear_peer) compute_forces<true>(PeerLaw<true>{settings.peer}, book);
+    else if (bonds.empty()) compute_forces<true>(JiangLaw<true>{settings.jiang}, book);
+    else compute_forces<true>(JiangBondedLaw<true>{settings.jiang, bonds.data()}, book);
+  } else {
+    if (settings.law == ContactLaw::linear_peer) compute_forces<false>(PeerLaw<false>{settings.peer}, book);
+    else if (bonds.empty()) compute_forces<false>(JiangLaw<false>{settings.jiang}, book);
+    else compute_forces<false>(JiangBondedLaw<false>{settings.jiang, bonds.data()}, book);
+  }
 }
 
 namespace {
@@ -538,14 +635,32 @@ struct ExternalView {
       vy += h * ay;
     }
   }
+  // The drag force per unit mass the implicit kick applied, k (u - v_new): the kick is exactly
+  // v_new = v + h (a + k (u - v_new)).
+  double drag_x(uint32_t i, double vx_new) const { return rate && rate[i] > 0.0 ? rate[i] * (ux[i] - vx_new) : 0.0; }
+  double drag_y(uint32_t i, double vy_new) const { return rate && rate[i] > 0.0 ? rate[i] * (uy[i] - vy_new) : 0.0; }
 };
 
 // Non-viscous local damping (PFC's): F - alpha |F| sign(v), per component.
 inline double locally_damped(double f, double v, double alpha) {
   return alpha > 0 ? f - alpha * std::fabs(f) * (v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0)) : f;
 }
+// The local damping force itself, -alpha |F| sign(v).
+inline double local_damping_force(double f, double v, double alpha) {
+  return alpha > 0 ? -alpha * std::fabs(f) * (v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0)) : 0.0;
+}
+
+// The ledger's share of the half kicks: each force's work over a kick is F . (v_before + v_after)/2
+// x h, the exact change of kinetic energy it makes (gravity; external incl. the implicit drag at
+// the new velocity; local damping and dashpots, positive when dissipated). The optional terms are
+// behind flags hoisted out of the loop.
+struct KickLedger {
+  double gravity = 0, external = 0, damping = 0, dashpot = 0;
+  void store(double* s) const { s[0] = gravity; s[1] = external; s[2] = damping; s[3] = dashpot; }
+};
 }  // namespace
 
+template <bool kLedger>
 void DemSystem::first_half_kick_and_drift() {
   auto& p = particles;
   const uint32_t n = static_cast<uint32_t>(p.size());
@@ -573,28 +688,84 @@ void DemSystem::first_half_kick_and_drift() {
   const double gmag = std::sqrt(gx * gx + gy * gy);
   const double* __restrict RHO = p.density.data();
   const ExternalView ext(external, n);
-#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxd2)
-  for (uint32_t i = 0; i < n; ++i) {
-    // Gravity less the static buoyancy (if on): the body force per unit mass.
-    const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
-    const double ax = locally_damped(FX[i] + MS[i] * gx * bf + ext.force_x(i), VX[i], alpha) * IM[i];
-    const double ay = locally_damped(FY[i] + MS[i] * gy * bf + ext.force_y(i), VY[i], alpha) * IM[i];
-    const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
-    ext.kick(i, h, ax, ay, VX[i], VY[i]);
-    OM[i] += h * aw;
-    X[i] += dt * VX[i]; Y[i] += dt * VY[i]; AN[i] += dt * OM[i];
-    if (predicted) { PX[i] = VX[i] + h * ax; PY[i] = VY[i] + h * ay; PO[i] = OM[i] + h * aw; }
-    const double ddx = X[i] - RX[i], ddy = Y[i] - RY[i];
-    maxd2 = std::max(maxd2, ddx * ddx + ddy * ddy);
+  const int nthreads = threads();
+  [[maybe_unused]] const Dash* DS = nullptr;
+  [[maybe_unused]] const bool has_ext = ext.fx != nullptr;
+  [[maybe_unused]] const double hh = 0.5 * h;
+  if constexpr (kLedger) {
+    if (ledger_thread_.size() < static_cast<std::size_t>(nthreads)) ledger_thread_.resize(nthreads);
+    for (auto& v : ledger_thread_) v = LedgerSums{};
+    if (dash_valid_ && dash_.size() == n) DS = dash_.data();
+  }
+#pragma omp parallel num_threads(nthreads)
+  {
+    [[maybe_unused]] KickLedger led;
+#pragma omp for schedule(static) reduction(max : maxd2)
+    for (uint32_t i = 0; i < n; ++i) {
+      // Gravity less the static buoyancy (if on): the body force per unit mass.
+      const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
+      const double fgx = MS[i] * gx * bf, fgy = MS[i] * gy * bf;
+      const double Fx = FX[i] + fgx + ext.force_x(i), Fy = FY[i] + fgy + ext.force_y(i);
+      [[maybe_unused]] const double vx0 = VX[i], vy0 = VY[i], om0 = OM[i];
+      const double ax = locally_damped(Fx, VX[i], alpha) * IM[i];
+      const double ay = locally_damped(Fy, VY[i], alpha) * IM[i];
+      const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
+      ext.kick(i, h, ax, ay, VX[i], VY[i]);
+      OM[i] += h * aw;
+      if constexpr (kLedger) {
+        const double mx = hh * (vx0 + VX[i]), my = hh * (vy0 + VY[i]), mw = hh * (om0 + OM[i]);
+        led.gravity += fgx * mx + fgy * my;
+        if (DS) led.dashpot -= DS[i].fx * mx + DS[i].fy * my + DS[i].tq * mw;
+        if (has_ext)
+          led.external += (ext.force_x(i) + MS[i] * ext.drag_x(i, VX[i])) * mx +
+                          (ext.force_y(i) + MS[i] * ext.drag_y(i, VY[i])) * my;
+        if (alpha > 0)
+          led.damping -= local_damping_force(Fx, vx0, alpha) * mx + local_damping_force(Fy, vy0, alpha) * my +
+                         local_damping_force(TQ[i], om0, alpha) * mw;
+      }
+      X[i] += dt * VX[i]; Y[i] += dt * VY[i]; AN[i] += dt * OM[i];
+      if (predicted) { PX[i] = VX[i] + h * ax; PY[i] = VY[i] + h * ay; PO[i] = OM[i] + h * aw; }
+      const double ddx = X[i] - RX[i], ddy = Y[i] - RY[i];
+      maxd2 = std::max(maxd2, ddx * ddx + ddy * ddy);
+    }
+    if constexpr (kLedger) led.store(ledger_thread_[omp_thread_id()].s);
   }
   max_disp2_ = maxd2;
-  for (auto& w : walls) {
-    Vec2 d = dt * w.velocity;
-    w.a = w.a + d; w.b = w.b + d;
-    w.displacement_since_build = w.displacement_since_build + d;
+  if constexpr (kLedger) {
+    double g = 0, x = 0, d = 0, v = 0;
+    for (int t = 0; t < nthreads; ++t) {
+      const auto& s = ledger_thread_[t].s;
+      g += s[0]; x += s[1]; d += s[2]; v += s[3];
+    }
+    energy.work_gravity += g;
+    energy.work_external += x;
+    energy.local_damping += d;
+    energy.dashpot += v;
+    wall_step_.assign(walls.size(), Vec2{});
+  }
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    Wall& wl = walls[w];
+    Vec2 d = dt * wl.velocity;
+    wl.a = wl.a + d; wl.b = wl.b + d;
+    wl.displacement_since_build = wl.displacement_since_build + d;
+    if constexpr (kLedger) wall_step_[w] = d;
+  }
+  if constexpr (kLedger) book_wall_work_half();  // with the reactions before the step
+}
+
+// Half the trapezoid of each wall's work over this step, -(reaction) . displacement / 2, and of
+// the work its dashpot reaction takes out; called with the reactions before and after the step.
+void DemSystem::book_wall_work_half() {
+  if (wall_step_.size() != walls.size()) return;
+  const bool dash = dash_valid_ && wall_dash_.size() == walls.size();
+  for (std::size_t w = 0; w < walls.size(); ++w) {
+    energy.work_walls -= 0.5 * dot(walls[w].reaction, wall_step_[w]);
+    // Dashpot loss at a wall contact: R_v . (v_disk - v_wall) dt; the disk side is in the kicks.
+    if (dash) energy.dashpot -= 0.5 * dot(wall_dash_[w], wall_step_[w]);
   }
 }
 
+template <bool kLedger>
 void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   auto& p = particles;
   const uint32_t n = static_cast<uint32_t>(p.size());
@@ -615,17 +786,55 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   const double* __restrict RHO = p.density.data();
   const double* __restrict Y = p.y.data();
   const ExternalView ext(external, n);
-#pragma omp parallel for num_threads(threads()) schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
-  for (uint32_t i = 0; i < n; ++i) {
-    const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
-    const double Fx = FX[i] + MS[i] * gx * bf + ext.force_x(i), Fy = FY[i] + MS[i] * gy * bf + ext.force_y(i);
-    const double ax = locally_damped(Fx, VX[i], alpha) * IM[i], ay = locally_damped(Fy, VY[i], alpha) * IM[i];
-    ext.kick(i, h, ax, ay, VX[i], VY[i]);
-    OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
-    const double v2 = VX[i] * VX[i] + VY[i] * VY[i];
-    if (!(v2 == v2)) bad++;
-    maxv2 = std::max(maxv2, v2);
-    if (measure_now) unbalanced += std::sqrt(Fx * Fx + Fy * Fy);
+  const int nthreads = threads();
+  [[maybe_unused]] const Dash* DS = nullptr;
+  [[maybe_unused]] const bool has_ext = ext.fx != nullptr;
+  [[maybe_unused]] const double hh = 0.5 * h;
+  if constexpr (kLedger) {
+    if (ledger_thread_.size() < static_cast<std::size_t>(nthreads)) ledger_thread_.resize(nthreads);
+    for (auto& v : ledger_thread_) v = LedgerSums{};
+    if (dash_valid_ && dash_.size() == n) DS = dash_.data();
+  }
+#pragma omp parallel num_threads(nthreads)
+  {
+    [[maybe_unused]] KickLedger led;
+#pragma omp for schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
+    for (uint32_t i = 0; i < n; ++i) {
+      const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
+      const double fgx = MS[i] * gx * bf, fgy = MS[i] * gy * bf;
+      const double Fx = FX[i] + fgx + ext.force_x(i), Fy = FY[i] + fgy + ext.force_y(i);
+      [[maybe_unused]] const double vx0 = VX[i], vy0 = VY[i], om0 = OM[i];
+      const double ax = locally_damped(Fx, VX[i], alpha) * IM[i], ay = locally_damped(Fy, VY[i], alpha) * IM[i];
+      ext.kick(i, h, ax, ay, VX[i], VY[i]);
+      OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
+      if constexpr (kLedger) {
+        const double mx = hh * (vx0 + VX[i]), my = hh * (vy0 + VY[i]), mw = hh * (om0 + OM[i]);
+        led.gravity += fgx * mx + fgy * my;
+        if (DS) led.dashpot -= DS[i].fx * mx + DS[i].fy * my + DS[i].tq * mw;
+        if (has_ext)
+          led.external += (ext.force_x(i) + MS[i] * ext.drag_x(i, VX[i])) * mx +
+                          (ext.force_y(i) + MS[i] * ext.drag_y(i, VY[i])) * my;
+        if (alpha > 0)
+          led.damping -= local_damping_force(Fx, vx0, alpha) * mx + local_damping_force(Fy, vy0, alpha) * my +
+                         local_damping_force(TQ[i], om0, alpha) * mw;
+      }
+      const double v2 = VX[i] * VX[i] + VY[i] * VY[i];
+      if (!(v2 == v2)) bad++;
+      maxv2 = std::max(maxv2, v2);
+      if (measure_now) unbalanced += std::sqrt(Fx * Fx + Fy * Fy);
+    }
+    if constexpr (kLedger) led.store(ledger_thread_[omp_thread_id()].s);
+  }
+  if constexpr (kLedger) {
+    double g = 0, x = 0, d = 0, v = 0;
+    for (int t = 0; t < nthreads; ++t) {
+      const auto& s = ledger_thread_[t].s;
+      g += s[0]; x += s[1]; d += s[2]; v += s[3];
+    }
+    energy.work_gravity += g;
+    energy.work_external += x;
+    energy.local_damping += d;
+    energy.dashpot += v;
   }
   if (bad) {
     char buf[200];
@@ -651,18 +860,70 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
 StepMeasures DemSystem::advance(uint64_t nsteps, bool measure_last) {
   StepMeasures m;
   for (uint64_t s = 0; s < nsteps; ++s) {
-    first_half_kick_and_drift();
+    const bool ledger = energy.enabled;
+    if (ledger) first_half_kick_and_drift<true>();
+    else first_half_kick_and_drift<false>();
     if (needs_rebuild()) {
       remove_escaped();
       rebuild_neighbors();
     }
     compute_forces_dispatch();
     const bool last = measure_last && s + 1 == nsteps;
-    second_half_kick(last, last ? &m : nullptr);
+    if (ledger) {
+      book_wall_work_half();  // with the reactions after the step
+      second_half_kick<true>(last, last ? &m : nullptr);
+    } else {
+      second_half_kick<false>(last, last ? &m : nullptr);
+    }
     time += dt_;
     ++step_count;
   }
   return m;
+}
+
+double DemSystem::kinetic_energy() const {
+  return particles.kinetic_energy_translational() + particles.kinetic_energy_rotational();
+}
+
+double DemSystem::elastic_energy() const {
+  const auto& p = particles;
+  const auto& c = contacts;
+  const bool peer = settings.law == ContactLaw::linear_peer;
+  const UnbondedJiangParams& jl = settings.jiang;
+  const BondState* bs = bonds.empty() ? nullptr : bonds.data();
+  double e = 0;
+  for (uint32_t i = 0; i + 1 < c.start.size() && i < p.size(); ++i) {
+    const double xi = p.x[i], yi = p.y[i], ri = p.radius[i];
+    for (uint32_t e2 = c.start[i]; e2 < c.start[i + 1]; ++e2) {
+      const ContactHistory& h = c.history[e2];
+      const uint32_t j = c.partner[e2];
+      const double dx = p.x[j] - xi, dy = p.y[j] - yi, rj = p.radius[j];
+      const double overlap = ri + rj - std::sqrt(dx * dx + dy * dy);
+      if (overlap <= 0.0 && h.bond < 0 && !history_is_active(h)) continue;
+      const double rbar = 2.0 * ri * rj / (ri + rj);
+      e += peer ? linear_peer_energy(settings.peer, overlap, h) : bonded_jiang_energy(jl, overlap, rbar, h, bs);
+    }
+    for (uint32_t e2 = c.wall_start[i]; e2 < c.wall_start[i + 1]; ++e2) {
+      const ContactHistory& h = c.wall_history[e2];
+      const Wall& wall = walls[c.wall_id[e2]];
+      const Vec2 q = closest_point_on_segment(wall.a, wall.b, {xi, yi});
+      const double dx = q.x - xi, dy = q.y - yi;
+      const double overlap = ri - std::sqrt(dx * dx + dy * dy);
+      if (overlap <= 0.0 && !history_is_active(h)) continue;
+      e += peer ? linear_peer_energy(settings.peer, overlap, h) : unbonded_jiang_energy(jl, overlap, ri, h);
+    }
+  }
+  return e;
+}
+
+void DemSystem::reset_energy_ledger() {
+  energy.reset();
+  energy_kinetic0_ = kinetic_energy();
+  energy_elastic0_ = elastic_energy();
+}
+
+double DemSystem::energy_residual() const {
+  return energy.residual(kinetic_energy(), elastic_energy(), energy_kinetic0_, energy_elastic0_);
 }
 
 StepMeasures DemSystem::measure() const {

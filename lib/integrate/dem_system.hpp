@@ -12,6 +12,7 @@
 #include "contact/linear_peer.hpp"
 #include "contact/unbonded_jiang.hpp"
 #include "core/vec2.hpp"
+#include "integrate/energy_ledger.hpp"
 #include "neighbors/contact_list.hpp"
 #include "particles/particle_store.hpp"
 #include "walls/wall.hpp"
@@ -115,6 +116,21 @@ class DemSystem {
   // a resumed run continues bit for bit.
   bool lists_restored = false;
   bool forces_restored = false;
+  // Work and dissipation since energy.reset() (integrate/energy_ledger.hpp); accumulated by
+  // advance() while energy.enabled. Turn it on before initialize() (or before the run's first
+  // force evaluation) so the first half kick knows the dashpot part of its forces.
+  EnergyLedger energy;
+
+  // State energies, J/m: translational + rotational kinetic energy of the disks, and the energy
+  // stored in every contact spring (hysteretic normal on its current branch, tangential, rolling,
+  // bond springs; disk-disk and disk-wall) as the last force evaluation left them.
+  double kinetic_energy() const;
+  double elastic_energy() const;
+  // energy.reset() and remembers kinetic and elastic energy now as the ledger's reference.
+  void reset_energy_ledger();
+  // kinetic + elastic - (both at reset_energy_ledger()) - work + dissipated: zero up to the
+  // integration error (integrate/energy_ledger.hpp).
+  double energy_residual() const;
 
   // Prepares derived arrays, the time step (refusing one above critical with InputError) and the
   // first neighbour list. Call after particles, walls and settings are set.
@@ -146,11 +162,16 @@ class DemSystem {
   int threads() const;
 
  private:
-  template <class Law>
-  void compute_forces(const Law& law);
+  // kLedger: also the dashpot forces per disk and wall and the laws' energy terms, added to the
+  // ledger when book is set (not for a frozen evaluation).
+  template <bool kLedger, class Law>
+  void compute_forces(const Law& law, bool book);
+  template <bool kLedger>
   void first_half_kick_and_drift();
+  template <bool kLedger>
   void second_half_kick(bool measure, StepMeasures* out);
-  void compute_forces_dispatch();
+  void compute_forces_dispatch(bool book = true);
+  void book_wall_work_half();
   bool needs_rebuild() const;
   void remove_escaped();
 
@@ -162,6 +183,19 @@ class DemSystem {
   std::vector<std::vector<Ghost>> ghosts_;
   std::vector<std::vector<Vec2>> wall_reaction_thread_;
   std::vector<std::vector<BondBreak>> breaks_thread_;
+  // Energy ledger working storage: the dashpot part of each disk's contact force and torque and of
+  // each wall's reaction at the last evaluation (valid only after a ledger evaluation), each wall's
+  // displacement over the current step, per-thread sums (combined in thread order), the reference.
+  struct Dash { double fx, fy, tq; };
+  std::vector<Dash> dash_;
+  std::vector<std::vector<Ghost>> dash_ghosts_;
+  std::vector<std::vector<Vec2>> wall_dash_thread_;
+  std::vector<Vec2> wall_dash_;
+  std::vector<Vec2> wall_step_;
+  bool dash_valid_ = false;
+  struct alignas(64) LedgerSums { double s[4] = {0, 0, 0, 0}; };
+  std::vector<LedgerSums> ledger_thread_;
+  double energy_kinetic0_ = 0, energy_elastic0_ = 0;
   double contact_force_sum_ = 0;
   std::size_t touching_ = 0;
 };
