@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
     ps.real("contact_bond_normal_strength", p.contact_bond.normal_strength, "N/m",
             "Contact-bond tensile strength (seed: 1 kN/m; scale with d50 in coarse cases)", 0, 1e12);
     ps.real("contact_bond_shear_strength", p.contact_bond.shear_strength, "N/m", "Contact-bond shear strength", 0, 1e12);
+    ps.real("surface_contact_bond_strength", p.surface_contact_bond_strength, "N/m",
+            "Contact-bond strength (normal and shear) in the surface layer above the MH zone (-1: as the others)", -1, 1e12);
     ps.real("mh_saturation", saturation_percent, "%", "MH saturation S_MH of zone 1 (MH bonds only)", 0, 100);
     declare_mh_bond(ps, p.mh, rate_mode);
     ps.real("seabed_temperature", p.mh.temperature.seabed_temperature, "K", "T_0 in Eq 10 (4 degC)", 200, 400);

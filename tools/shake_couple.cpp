@@ -1,7 +1,9 @@
 // shake-couple: the coupled time loop (ARCHITECTURE.md). Runs any valid state for --duration
-// prototype seconds with the fluid on or off and each fluid force switchable, writing /history,
-// /frames and the final state. (Base shaking and the study's monitoring: the shaking issue.)
+// prototype seconds with base shaking (PHYSICS.md section 4), the fluid on or off and each fluid
+// force switchable, writing /history, /frames and the final state; checkpoints every
+// checkpoint_minutes, and --resume continues from the last checkpoint of the same --out.
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 
 #include "core/error.hpp"
@@ -30,18 +32,31 @@ std::vector<double> parse_times(const std::string& text) {
   }
   return out;
 }
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CoupledRunParams p;
   DemSettings settings;
   std::string fluid_switch = "on", drag_law = "ergun-wen-yu", mapping = "sphere-to-disk", frames = "5,12,15,50,500,2000";
+  std::string shaking_switch = "on";
   double sea_level = -1.0;
+  bool resume = false;
   ToolSpec spec{"shake-couple",
-                "shake-couple: the coupled DEM-fluid time loop on any state (fluid on or off, each force switchable)",
+                "shake-couple: base shaking of the box with the coupled DEM-fluid time loop on any state (fluid on or off, "
+                "each force switchable; checkpoints and --resume)",
                 {"deposit", "carve-slope", "consolidate", "shake-couple"}, true};
   auto declare = [&](ParameterSet& ps, ToolContext&) {
     ps.real("duration", p.duration, "s (prototype)", "Time to run; model seconds = duration / scale_N", 0, 1e7);
+    ps.choice("shaking", shaking_switch, "Base shaking of the box (PHYSICS.md 4)", {"on", "off"});
+    ps.real("base_frequency", p.shaking.frequency, "Hz (prototype)", "Input frequency (the study: 3 Hz; model x scale_N)", 1e-6, 1e6);
+    ps.real("base_amplitude", p.shaking.amplitude, "g (prototype)", "Peak input acceleration (the study: 0.5 g)", 0, 100);
+    ps.real("base_ramp_up_cycles", p.shaking.ramp_up_cycles, "cycles", "Linear rise to the peak (the study: 15)", 0, 1e6);
+    ps.real("base_hold_cycles", p.shaking.hold_cycles, "cycles", "Cycles at the peak (the study: 20)", 0, 1e6);
+    ps.real("base_ramp_down_cycles", p.shaking.ramp_down_cycles, "cycles", "Linear fall to zero (the study: 10)", 0, 1e6);
+    ps.real("base_start_time", p.shaking.start_time, "s (prototype)", "Stage time at which the input begins", 0, 1e7);
+    ps.text("base_record", p.shaking.record,
+            "Acceleration record replacing the sine: CSV of prototype time (s), acceleration (g); baseline-corrected");
     ps.choice("fluid", fluid_switch, "Pore fluid on or off (off: static buoyancy stays on)", {"on", "off"});
     ps.flag("drag", p.coupling.drag, "Fluid drag on the disks (and its reaction)");
     ps.choice("drag_law", drag_law, "Drag law (PHYSICS.md 6)", {"ergun-wen-yu", "di-felice"});
@@ -63,33 +78,58 @@ int main(int argc, char** argv) {
     ps.real("surface_pressure", p.fluid_params.surface_pressure, "Pa", "Pressure at the top of the fluid domain", 0, 1e9);
     ps.real("porosity_floor", p.fluid_params.porosity_floor, "-", "Floor of the 3D porosity (hits counted)", 0.01, 0.99);
     ps.integer("coupling_interval", p.coupling_interval, "steps", "DEM steps per fluid step (0: from max_fluid_step)", 0, 100000);
-    ps.real("max_fluid_step", p.max_fluid_step, "s", "Largest fluid step (model; 1/(20 f_m) while shaking)", 1e-12, 1);
+    ps.real("max_fluid_step", p.max_fluid_step, "s", "Largest fluid step while shaking (model; 1/(20 f_m))", 1e-12, 1);
+    ps.real("max_fluid_step_quiet", p.max_fluid_step_quiet, "s", "Largest fluid step once the input has ended (model)", 1e-12, 1);
+    ps.real("fluid_cfl", p.fluid_cfl, "-", "Quiet fluid step <= fluid_cfl x the advective limit", 1e-3, 1);
     ps.flag("static_buoyancy", p.static_buoyancy, "With the fluid off: upward V rho_h(y) g on submerged disks");
     ps.real("sea_level", sea_level, "m", "Sea surface above the box base (-1: from the input's /slope, else the fluid top)", -1, 1e4);
-    ps.text("frame_times", frames, "Frame times, prototype s from the stage start (comma list)");
+    ps.text("frame_times", frames, "Frame times, prototype s on the stage clock (comma list; the start and end always)");
     ps.real("history_interval", p.history_interval, "s", "Model time between /history rows", 1e-12, 1e3);
+    ps.real("history_interval_shaking", p.history_interval_shaking, "s", "Model time between /history rows while shaking", 1e-12, 1e3);
+    ps.flag("energy_ledger", p.energy_ledger, "Book the energy terms (/history/energy_*)");
+    ps.real("checkpoint_minutes", p.checkpoint_minutes, "min (wall)", "Wall time between checkpoints (<out>.checkpoint.h5; 0: none)", 0, 1e6);
+    ps.flag("resume", resume, "Continue from <out>.checkpoint.h5 if it exists (same command), else start from --in");
+    ps.integer("checkpoint_every_steps", p.checkpoint_every_steps, "steps", "Also checkpoint every so many DEM steps (testing; 0: off)", 0, 1L << 40);
+    ps.flag("stop_after_checkpoint", p.stop_after_checkpoint, "Stop after the first checkpoint without writing --out (testing resume)");
     declare_contact_law(ps, settings.jiang);
     declare_integration(ps, settings);
   };
   auto body = [&](ToolContext& ctx) {
     p.frame_times = parse_times(frames);
     p.fluid = fluid_switch == "on";
+    p.shaking.enabled = shaking_switch == "on";
     p.coupling.drag_law = drag_law == "di-felice" ? DragLaw::di_felice : DragLaw::ergun_wen_yu;
     p.coupling.mapping = mapping == "conservative" ? ForceMapping::conservative : ForceMapping::sphere_to_disk;
+    p.checkpoint_path = checkpoint_path_for(ctx.out_path);
+    const bool resuming = resume && std::filesystem::exists(p.checkpoint_path);
+    if (resume && !resuming) log_info("shake-couple: no checkpoint at " + p.checkpoint_path + "; starting from --in");
     DemSystem sys;
     settings.threads = static_cast<int>(ctx.threads);
     sys.settings = settings;
+    // The input is checked (format, stage) before the checkpoint, so a wrong --in is named as such.
     StateFile in = read_state(ctx.in_path, sys, {"deposit", "carve-slope", "consolidate", "shake-couple"});
+    std::string input_identity = std::to_string(sys.particles.size()) + "|" + std::to_string(in.header.time) + "|" +
+                                 (in.provenance.empty() ? std::string() : in.provenance.back().finished);
+    p.fingerprint = input_identity + "|" + ctx.section + "|" + ctx.config_text + "|" + resumable_command(ctx.command_line);
+    std::string source = ctx.in_path;
+    if (resuming) {
+      sys = DemSystem{};
+      sys.settings = settings;
+      in = read_state(p.checkpoint_path, sys, {"shake-couple"});
+      source = p.checkpoint_path;
+      log_info("shake-couple: resuming from " + p.checkpoint_path);
+    }
     if (in.header.stage != "shake-couple") sys.time = 0.0;
     p.scale_N = in.header.scale_N;
     bool have_slope = false;
     SlopeGeometry slope;
     {
-      auto f = h5::open_file(ctx.in_path);
+      auto f = h5::open_file(source);
       have_slope = h5::exists(f, "/slope/profile");
     }
-    if (have_slope) slope = read_slope(ctx.in_path);
+    if (have_slope) slope = read_slope(source);
     p.sea_level = sea_level >= 0 ? sea_level : (have_slope ? slope.params.sea_level : p.fluid_params.y0 + p.fluid_params.height);
+    sys.energy.enabled = p.energy_ledger;  // before initialize(): the first kick books the dashpot part
     sys.initialize();
     Fluid fluid;
     Coupling coupling;
@@ -97,30 +137,76 @@ int main(int argc, char** argv) {
     if (p.fluid) {
       p.fluid_params.threads = ctx.threads;
       fluid.initialize(p.fluid_params, norm(sys.gravity));
-      if (in.header.stage == "shake-couple" && read_fluid_state(ctx.in_path, fluid))
+      if (!resuming && in.header.stage == "shake-couple" && read_fluid_state(ctx.in_path, fluid))
         log_info("shake-couple: the fluid continues from the input's /fluid");
     }
-    CoupledRunReport rep = run_coupled(sys, p.fluid ? &fluid : nullptr, p.fluid ? &coupling : nullptr, p);
-    std::fprintf(stderr, "shake-couple: %ld DEM steps, %ld fluid steps (n_c = %ld); wall time %.1f s, of which fluid %.1f s (%.1f %%)\n",
+    CoupledRunReport restored;
+    if (resuming) read_checkpoint(p.checkpoint_path, restored, sys, p.fluid ? &fluid : nullptr, p.fingerprint);
+    const double face_start = have_slope ? measure_face_angle(sys.particles, slope) : 0.0;
+    p.face_angle_before = face_start;
+    auto provenance = in.provenance;
+    if (resuming && !provenance.empty() && provenance.back().status == "checkpoint") provenance.pop_back();
+    auto checkpoint = [&](const CoupledRunReport& r) {
+      StateHeader h{"shake-couple", sys.time, norm(sys.gravity), p.scale_N};
+      auto prov = provenance;
+      prov.push_back(ctx.provenance("checkpoint"));
+      write_state(p.checkpoint_path, sys, h, prov, [&](hid_t f) {
+        if (have_slope) write_slope(f, slope);
+        write_coupled_output(f, r, p.fluid ? &fluid : nullptr);
+        write_checkpoint_extras(f, r, sys, p.fluid ? &fluid : nullptr, p.fingerprint);
+      });
+      char line[200];
+      std::snprintf(line, sizeof line, "shake-couple: checkpoint at prototype t = %.5g s (%s)", sys.time * p.scale_N,
+                    p.checkpoint_path.c_str());
+      log_info(line);
+    };
+    CoupledRunReport rep;
+    try {
+      rep = run_coupled(sys, p.fluid ? &fluid : nullptr, p.fluid ? &coupling : nullptr, p, resuming ? &restored : nullptr,
+                        checkpoint);
+    } catch (const StopRequested&) {
+      log_info("shake-couple: stopped after the checkpoint as asked (stop_after_checkpoint); rerun with --resume");
+      return;
+    }
+    const double face_before = rep.loop.face_angle_before;
+    const double face_after = have_slope ? measure_face_angle(sys.particles, slope) : 0.0;
+    std::fprintf(stderr, "shake-couple: %ld DEM steps, %ld fluid steps (last n_c = %ld); wall time %.1f s, of which fluid %.1f s (%.1f %%)\n",
                  rep.steps, rep.fluid_steps, rep.coupling_interval, rep.total_seconds, rep.fluid_seconds,
                  rep.total_seconds > 0 ? 100 * rep.fluid_seconds / rep.total_seconds : 0.0);
     if (p.fluid)
-      std::fprintf(stderr, "  porosity %.3f..%.3f, floor hits %llu, last mass residual %.2e\n", coupling.report.min_porosity,
-                   coupling.report.max_porosity, (unsigned long long)fluid.state.porosity_floor_hits, fluid.state.last_mass_residual);
+      std::fprintf(stderr, "  porosity %.3f..%.3f, floor hits %llu, largest mass residual %.2e\n", coupling.report.min_porosity,
+                   coupling.report.max_porosity, (unsigned long long)fluid.state.porosity_floor_hits, rep.loop.mass_residual_max);
+    if (p.energy_ledger)
+      std::fprintf(stderr, "  energy ledger: largest |residual| %.3g %% of the largest term\n", 100 * rep.energy_residual_max_relative);
+    if (have_slope)
+      std::fprintf(stderr, "  face angle %.1f deg before, %.1f deg after; MH bonds intact %.1f %%; %llu disks removed\n", face_before,
+                   face_after, 100 * (rep.history.find("mh_bonds_intact_fraction") ? rep.history.find("mh_bonds_intact_fraction")->back() : 1.0),
+                   (unsigned long long)sys.removed_particles);
     StateHeader h{"shake-couple", sys.time, norm(sys.gravity), p.scale_N};
-    auto prov = in.provenance;
-    prov.push_back(ctx.provenance("ok"));
-    write_state(ctx.out_path, sys, h, prov, [&](hid_t f) {
+    provenance.push_back(ctx.provenance("ok"));
+    write_state(ctx.out_path, sys, h, provenance, [&](hid_t f) {
       if (have_slope) write_slope(f, slope);
       write_coupled_output(f, rep, p.fluid ? &fluid : nullptr);
       auto g = h5::create_group(f, "/results/shake-couple");
       h5::write_attribute(g, "static_buoyancy", static_cast<int64_t>(sys.buoyancy.enabled ? 1 : 0));
       h5::write_attribute(g, "sea_level", p.sea_level);
       h5::write_attribute(g, "fluid", static_cast<int64_t>(p.fluid ? 1 : 0));
+      h5::write_attribute(g, "shaking", static_cast<int64_t>(p.shaking.enabled ? 1 : 0));
       h5::write_attribute(g, "coupling_interval", static_cast<int64_t>(rep.coupling_interval));
       h5::write_attribute(g, "fluid_wall_seconds", rep.fluid_seconds);
       h5::write_attribute(g, "total_wall_seconds", rep.total_seconds);
+      h5::write_attribute(g, "resumed", static_cast<int64_t>(rep.resumed ? 1 : 0));
+      h5::write_attribute(g, "energy_residual_max_relative", rep.energy_residual_max_relative);
+      h5::write_attribute(g, "fluid_mass_residual_max", rep.loop.mass_residual_max);
+      h5::write_attribute(g, "particles_removed", static_cast<int64_t>(sys.removed_particles));
+      if (have_slope) {
+        h5::write_attribute(g, "face_angle_before", face_before);
+        h5::write_attribute(g, "face_angle_after", face_after);
+      }
     });
+    std::error_code ec;
+    std::filesystem::remove(p.checkpoint_path, ec);
+    std::filesystem::remove(xdmf_path_for(p.checkpoint_path), ec);
   };
   return run_tool(argc, argv, spec, declare, body);
 }

@@ -943,4 +943,26 @@ StepMeasures DemSystem::measure() const {
   return m;
 }
 
+std::vector<double> DemSystem::energy_ledger_state() const {
+  // [valid, n, walls, kinetic0, elastic0, dash (3 n), wall_dash (2 walls)]
+  std::vector<double> s{dash_valid_ ? 1.0 : 0.0, static_cast<double>(dash_.size()), static_cast<double>(wall_dash_.size()),
+                        energy_kinetic0_, energy_elastic0_};
+  for (const auto& d : dash_) { s.push_back(d.fx); s.push_back(d.fy); s.push_back(d.tq); }
+  for (const auto& w : wall_dash_) { s.push_back(w.x); s.push_back(w.y); }
+  return s;
+}
+
+void DemSystem::restore_energy_ledger_state(const std::vector<double>& s) {
+  if (s.size() < 5) throw InputError("energy ledger state: too short");
+  const std::size_t n = static_cast<std::size_t>(s[1]), w = static_cast<std::size_t>(s[2]);
+  if (s.size() != 5 + 3 * n + 2 * w) throw InputError("energy ledger state: inconsistent length");
+  dash_valid_ = s[0] != 0.0;
+  energy_kinetic0_ = s[3];
+  energy_elastic0_ = s[4];
+  dash_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) dash_[i] = {s[5 + 3 * i], s[6 + 3 * i], s[7 + 3 * i]};
+  wall_dash_.resize(w);
+  for (std::size_t k = 0; k < w; ++k) wall_dash_[k] = {s[5 + 3 * n + 2 * k], s[6 + 3 * n + 2 * k]};
+}
+
 }  // namespace mhslide

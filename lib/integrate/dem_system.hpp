@@ -131,6 +131,11 @@ class DemSystem {
   // kinetic + elastic - (both at reset_energy_ledger()) - work + dissipated: zero up to the
   // integration error (integrate/energy_ledger.hpp).
   double energy_residual() const;
+  // The ledger's working state between steps (the dashpot part of the last evaluation's forces,
+  // per disk and wall, and the reference energies), for checkpoints: restoring it makes a resumed
+  // ledger continue bit for bit.
+  std::vector<double> energy_ledger_state() const;
+  void restore_energy_ledger_state(const std::vector<double>& s);
 
   // Prepares derived arrays, the time step (refusing one above critical with InputError) and the
   // first neighbour list. Call after particles, walls and settings are set.

@@ -44,7 +44,20 @@ ConsolidateReport run_consolidate(DemSystem& sys, const SlopeGeometry& g, const 
   rep.before = count_bonds(sys);
   const std::size_t breaks_at_start = sys.breaks.size();
   if (!p.install_mh) {
-    rep.installed = install_contact_bonds(sys, p.contact_bond, [](uint32_t, uint32_t) { return true; });
+    if (p.surface_contact_bond_strength >= 0) {
+      std::vector<uint8_t> surface(ps.size(), 0);
+      for (std::size_t i = 0; i < ps.size(); ++i) surface[i] = g.depth_below_surface({ps.x[i], ps.y[i]}) < g.params.mh_top_depth;
+      const ContactBondParams weak{p.surface_contact_bond_strength, p.surface_contact_bond_strength};
+      const auto a = install_contact_bonds(sys, weak, [&](uint32_t i, uint32_t j) { return surface[i] && surface[j]; });
+      rep.installed = install_contact_bonds(sys, p.contact_bond, [&](uint32_t i, uint32_t j) { return !(surface[i] && surface[j]); });
+      rep.installed.installed += a.installed;
+      char line[160];
+      std::snprintf(line, sizeof line, "consolidate: %zu contact bonds of the surface layer (above %.3g m depth) at %.4g N/m",
+                    a.installed, g.params.mh_top_depth, p.surface_contact_bond_strength);
+      log_info(line);
+    } else {
+      rep.installed = install_contact_bonds(sys, p.contact_bond, [](uint32_t, uint32_t) { return true; });
+    }
   } else {
     rep.installed = install_mh_bonds(
         sys, p.mh, [&](uint32_t i, uint32_t j) { return ps.zone[i] == 1 && ps.zone[j] == 1; },

@@ -24,6 +24,11 @@ struct ConsolidateParams {
   double surface_pressure = 101325.0;   // Pa at the sea surface
   double scale_N = 1000.0;              // centrifuge factor: prototype depth = N x model depth
   ContactBondParams contact_bond;
+  // The surface layer above the MH zone (disks less than the slope's mh_top_depth below the
+  // surface) may take its own contact-bond strength, normal and shear (N/m; < 0: contact_bond's).
+  // docs/calibration.md: the deep ground needs a strong bond for the 45-degree face to stand at
+  // 1000 g, while the surface layer that slides in the study stands with a weak one.
+  double surface_contact_bond_strength = -1.0;
   MhBondParams mh;
   bool install_mh = false;              // set from the input's stage
   EquilibriumCriterion equilibrium;

@@ -12,6 +12,20 @@
 
 namespace mhslide {
 
+std::vector<double>& HistoryTable::column(const std::string& name) {
+  for (std::size_t k = 0; k < names.size(); ++k)
+    if (names[k] == name) return columns[k];
+  names.push_back(name);
+  columns.emplace_back();
+  return columns.back();
+}
+
+const std::vector<double>* HistoryTable::find(const std::string& name) const {
+  for (std::size_t k = 0; k < names.size(); ++k)
+    if (names[k] == name) return &columns[k];
+  return nullptr;
+}
+
 long choose_coupling_interval(const CoupledRunParams& p, double dem_dt) {
   if (p.coupling_interval > 0) return p.coupling_interval;
   // PHYSICS.md section 5: acoustics and drag are implicit, so the limits are the advective CFL
@@ -21,11 +35,29 @@ long choose_coupling_interval(const CoupledRunParams& p, double dem_dt) {
 
 namespace {
 
-FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid) {
+// The order of the /history columns (ARCHITECTURE.md names first).
+const char* const kHistoryNames[] = {
+    "time", "max_particle_speed", "input_acc", "input_acc_nominal", "base_displacement", "acc_A", "acc_B", "disp_C",
+    "disp_D", "disp_C_y", "disp_D_y", "mh_bonds_intact_fraction", "mh_bonds_intact", "contact_bonds_intact",
+    "excess_pressure_min", "excess_pressure_max", "fluid_mass_residual", "magnus_fraction_above_005",
+    "magnus_max_ratio", "energy_kinetic", "energy_elastic", "energy_work_gravity", "energy_work_walls",
+    "energy_work_fluid", "energy_dashpot", "energy_friction", "energy_hysteresis", "energy_rolling",
+    "energy_bond_breakage", "energy_local_damping", "energy_residual", "coupling_interval", "particles_removed"};
+
+FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling* coupling) {
   FrameRecord f;
   const auto& p = sys.particles;
   f.time = sys.time;
-  f.x = p.x; f.y = p.y; f.vx = p.vx; f.vy = p.vy; f.radius = p.radius; f.omega = p.omega; f.zone = p.zone;
+  f.x = p.x; f.y = p.y; f.vx = p.vx; f.vy = p.vy; f.radius = p.radius; f.omega = p.omega; f.zone = p.zone; f.id = p.id;
+  const auto& c = sys.contacts;
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i)
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e) {
+      const int32_t b = c.history[e].bond;
+      if (b < 0 || sys.bonds[static_cast<std::size_t>(b)].kind == kUnbonded) continue;
+      f.bond_i.push_back(static_cast<int32_t>(i));
+      f.bond_j.push_back(static_cast<int32_t>(c.partner[e]));
+      f.bond_kind.push_back(sys.bonds[static_cast<std::size_t>(b)].kind);
+    }
   if (fluid) {
     f.excess_pressure = fluid->state.p;
     f.velocity = fluid->cell_velocity();
@@ -34,122 +66,309 @@ FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid) {
   return f;
 }
 
-double mh_intact_fraction(const DemSystem& sys, std::size_t mh_at_start) {
-  return mh_at_start ? static_cast<double>(sys.intact_bonds(kMhBond)) / mh_at_start : 1.0;
+// Mean horizontal acceleration of the disks with monitor == tag (A = 1, B = 2): contact force,
+// the coupling's explicit force and its drag toward the fluid, per mass.
+double monitored_acceleration(const DemSystem& sys, int32_t tag) {
+  const auto& p = sys.particles;
+  const auto& e = sys.external;
+  const bool ext = e.enabled && e.fx.size() == p.size();
+  double sum = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.monitor[i] != tag) continue;
+    double f = p.fx[i];
+    if (ext) f += e.fx[i] + p.mass[i] * e.drag_rate[i] * (e.ux[i] - p.vx[i]);
+    sum += f / p.mass[i];
+    ++n;
+  }
+  return n ? sum / static_cast<double>(n) : std::nan("");
 }
+
+uint64_t count_bonds(const DemSystem& sys, int32_t kind) { return sys.intact_bonds(kind); }
 
 }  // namespace
 
-CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, const CoupledRunParams& p) {
-  CoupledRunReport rep;
+CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, const CoupledRunParams& p,
+                             const CoupledRunReport* resume, const std::function<void(const CoupledRunReport&)>& write_checkpoint) {
   const auto t_start = std::chrono::steady_clock::now();
   const double dt = sys.dt();
-  const double t0 = sys.time;
-  const double model_duration = p.duration / p.scale_N;
-  const uint64_t nsteps = static_cast<uint64_t>(std::llround(model_duration / dt));
-  const long nc = fluid ? choose_coupling_interval(p, dt) : 0;
-  rep.coupling_interval = nc;
+  const double N = p.scale_N > 0 ? p.scale_N : 1.0;
+  const BaseMotion motion = make_base_motion(p.shaking, N);
+  if (motion.enabled()) log_info("shake-couple: " + motion.describe());
   sys.buoyancy.enabled = !fluid && p.static_buoyancy;
   sys.buoyancy.sea_level = p.sea_level;
   sys.settings.local_damping = 0.0;
-  const std::size_t mh0 = sys.intact_bonds(kMhBond);
-  if (fluid) {
-    char line[200];
-    std::snprintf(line, sizeof line, "shake-couple: fluid grid %ld x %ld (cells %.3g x %.3g m), one fluid step per %ld DEM steps (dt_f = %.3g s)",
-                  fluid->state.nx, fluid->state.ny, fluid->state.dx, fluid->state.dy, nc, nc * dt);
-    log_info(line);
-    coupling->map_particles_to_fluid(sys, *fluid);
-    fluid->state.eps_old = fluid->state.eps;  // start from rest: no porosity change yet
-    coupling->fluid_forces_on_particles(sys, *fluid);
+  // The ledger is best switched on before sys.initialize() (the first kick then knows the dashpot
+  // part of its forces); switched on here, the first half step misses that part.
+  sys.energy.enabled = p.energy_ledger;
+
+  CoupledRunReport rep;
+  CoupledLoopState& L = rep.loop;
+  if (resume) {
+    rep = *resume;
+    rep.resumed = true;
+  } else {
+    for (const char* name : kHistoryNames) rep.history.column(name);
+    L.steps_total = static_cast<uint64_t>(std::llround(p.duration / N / dt));
+    L.coupling_interval = fluid ? choose_coupling_interval(p, dt) : 0;
+    L.next_history_time = sys.time;
+    L.face_angle_before = p.face_angle_before;
+    L.mh_at_start = count_bonds(sys, kMhBond);
+    L.contact_bonds_at_start = count_bonds(sys, kContactBond);
+    sys.energy.reset();
+    L.energy_at_start = sys.kinetic_energy() + sys.elastic_energy();
+    for (int32_t tag : {3, 4})
+      for (std::size_t i = 0; i < sys.particles.size(); ++i)
+        if (sys.particles.monitor[i] == tag) {
+          L.monitor_ids.push_back(sys.particles.id[i]);
+          L.monitor_origin.push_back(sys.particles.x[i]);
+          L.monitor_origin.push_back(sys.particles.y[i]);
+          break;
+        }
+    if (fluid) {
+      coupling->map_particles_to_fluid(sys, *fluid);
+      fluid->state.eps_old = fluid->state.eps;  // start from rest: no porosity change yet
+      coupling->fluid_forces_on_particles(sys, *fluid);
+    }
   }
+  rep.coupling_interval = L.coupling_interval;
+  if (fluid) {
+    char line[240];
+    std::snprintf(line, sizeof line,
+                  "shake-couple: fluid grid %ld x %ld (cells %.3g x %.3g m); one fluid step per %ld DEM steps while shaking "
+                  "(dt_f = %.3g s), up to %.3g s once the input has ended",
+                  fluid->state.nx, fluid->state.ny, fluid->state.dx, fluid->state.dy, L.coupling_interval,
+                  L.coupling_interval * dt, p.max_fluid_step_quiet);
+    log_info(line);
+  }
+  const double t_end = sys.time + static_cast<double>(L.steps_total - L.steps_done) * dt;
   std::vector<double> frame_model_times;
-  for (double t : p.frame_times) frame_model_times.push_back(t / p.scale_N);
+  for (double t : p.frame_times) frame_model_times.push_back(t / N);
   std::sort(frame_model_times.begin(), frame_model_times.end());
-  std::size_t next_frame = 0;
-  rep.frames.push_back(make_frame(sys, fluid));
-  const uint64_t hist_every = std::max<uint64_t>(1, static_cast<uint64_t>(p.history_interval / dt));
-  Progress prog("shake-couple", model_duration * p.scale_N);
+  if (!resume) {
+    // frames already behind the stage clock (a continued shake-couple) are not repeated
+    while (L.next_frame < frame_model_times.size() && frame_model_times[L.next_frame] < sys.time + 0.5 * dt) ++L.next_frame;
+    rep.frames.push_back(make_frame(sys, fluid, coupling));
+  }
+  const double proto_total = static_cast<double>(L.steps_total) * dt * N;
+  const double t_run0 = sys.time - static_cast<double>(L.steps_done) * dt;
+  Progress prog("shake-couple", proto_total);
   double fluid_seconds = 0.0;
-  for (uint64_t s = 0; s < nsteps; ++s) {
-    const bool record = (s + 1) % hist_every == 0 || s + 1 == nsteps;
+  auto last_checkpoint = std::chrono::steady_clock::now();
+  auto index_of = [&](uint64_t id) -> std::size_t {
+    for (std::size_t i = 0; i < sys.particles.size(); ++i)
+      if (sys.particles.id[i] == id) return i;
+    return sys.particles.size();
+  };
+  double max_term = 0;
+  while (L.steps_done < L.steps_total) {
+    if (motion.enabled()) {
+      // Secant velocity: the walls land exactly on x_w(t + dt), so the box cannot drift.
+      const double vx = (motion.displacement(sys.time + dt) - motion.displacement(sys.time)) / dt;
+      for (auto& w : sys.walls) w.velocity = {vx, 0.0};
+    }
+    const bool last = L.steps_done + 1 == L.steps_total;
+    const bool record = last || sys.time + dt >= L.next_history_time - 0.5 * dt;
     StepMeasures m = sys.advance(1, record);
-    if (fluid && (s + 1) % static_cast<uint64_t>(nc) == 0) {
+    ++L.steps_done;
+    ++L.steps_since_fluid;
+    if (fluid && L.steps_since_fluid >= static_cast<uint64_t>(L.coupling_interval)) {
       const auto tf = std::chrono::steady_clock::now();
       coupling->map_particles_to_fluid(sys, *fluid);
-      const double dt_f = nc * dt;
-      if (fluid->advective_time_step_limit() < dt_f)
-        log_warning("the fluid's advective CFL limit is below the fluid step; lower coupling_interval");
+      const double dt_f = static_cast<double>(L.steps_since_fluid) * dt;
       fluid->step(dt_f);
       coupling->fluid_forces_on_particles(sys, *fluid);
+      L.steps_since_fluid = 0;
+      ++L.fluid_steps;
+      L.mass_residual_max = std::max(L.mass_residual_max, std::fabs(fluid->state.last_mass_residual));
+      // The next interval: 1/(20 f_m) while the input acts, the CFL-bounded quiet step after it.
+      if (p.coupling_interval > 0) {
+        L.coupling_interval = p.coupling_interval;
+      } else if (motion.active(sys.time + L.coupling_interval * dt) || (motion.enabled() && sys.time < motion.end_time())) {
+        L.coupling_interval = choose_coupling_interval(p, dt);
+      } else {
+        const double limit = std::min(p.max_fluid_step_quiet, p.fluid_cfl * fluid->advective_time_step_limit());
+        L.coupling_interval = std::max(1L, static_cast<long>(std::floor(limit / dt)));
+      }
+      if (fluid->advective_time_step_limit() < dt_f)
+        log_warning("the fluid's advective CFL limit is below the fluid step; lower coupling_interval or max_fluid_step");
       fluid_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tf).count();
-      ++rep.fluid_steps;
     }
     if (record) {
-      rep.h_time.push_back(sys.time);
-      rep.h_max_speed.push_back(m.max_speed);
-      rep.h_kinetic.push_back(sys.particles.kinetic_energy_translational() + sys.particles.kinetic_energy_rotational());
-      rep.h_mh_intact.push_back(mh_intact_fraction(sys, mh0));
+      auto& H = rep.history;
+      const double t = sys.time;
+      H.column("time").push_back(t);
+      H.column("max_particle_speed").push_back(m.max_speed);
+      H.column("input_acc").push_back(motion.acceleration(t));
+      H.column("input_acc_nominal").push_back(motion.nominal_acceleration(t));
+      H.column("base_displacement").push_back(motion.displacement(t));
+      H.column("acc_A").push_back(monitored_acceleration(sys, 1));
+      H.column("acc_B").push_back(monitored_acceleration(sys, 2));
+      const char* dx_names[2] = {"disp_C", "disp_D"};
+      const char* dy_names[2] = {"disp_C_y", "disp_D_y"};
+      for (std::size_t k = 0; k < 2; ++k) {
+        double dx = std::nan(""), dy = std::nan("");
+        if (k < L.monitor_ids.size()) {
+          const std::size_t i = index_of(L.monitor_ids[k]);
+          if (i < sys.particles.size()) {
+            dx = sys.particles.x[i] - L.monitor_origin[2 * k];
+            dy = sys.particles.y[i] - L.monitor_origin[2 * k + 1];
+          }
+        }
+        H.column(dx_names[k]).push_back(dx);
+        H.column(dy_names[k]).push_back(dy);
+      }
+      const uint64_t mh = count_bonds(sys, kMhBond);
+      H.column("mh_bonds_intact_fraction").push_back(L.mh_at_start ? static_cast<double>(mh) / L.mh_at_start : 1.0);
+      H.column("mh_bonds_intact").push_back(static_cast<double>(mh));
+      H.column("contact_bonds_intact").push_back(static_cast<double>(count_bonds(sys, kContactBond)));
       if (fluid) {
         const auto [mn, mx] = std::minmax_element(fluid->state.p.begin(), fluid->state.p.end());
-        rep.h_pmin.push_back(*mn);
-        rep.h_pmax.push_back(*mx);
-        rep.h_mass_residual.push_back(fluid->state.last_mass_residual);
+        H.column("excess_pressure_min").push_back(*mn);
+        H.column("excess_pressure_max").push_back(*mx);
+        H.column("fluid_mass_residual").push_back(fluid->state.last_mass_residual);
+        H.column("magnus_fraction_above_005").push_back(coupling->report.magnus_fraction_above_005);
+        H.column("magnus_max_ratio").push_back(coupling->report.magnus_max_ratio);
       } else {
-        rep.h_pmin.push_back(0.0);
-        rep.h_pmax.push_back(0.0);
-        rep.h_mass_residual.push_back(0.0);
+        for (const char* n : {"excess_pressure_min", "excess_pressure_max", "fluid_mass_residual", "magnus_fraction_above_005",
+                              "magnus_max_ratio"})
+          H.column(n).push_back(0.0);
       }
-      char extra[160];
-      std::snprintf(extra, sizeof extra, "prototype t = %.4g s  vmax %.3g m/s  p_ex %.3g..%.3g Pa", (sys.time - t0) * p.scale_N,
-                    m.max_speed, rep.h_pmin.back(), rep.h_pmax.back());
-      prog.update((sys.time - t0) * p.scale_N, extra);
+      const auto& E = sys.energy;
+      const double kin = sys.kinetic_energy(), el = p.energy_ledger ? sys.elastic_energy() : 0.0;
+      H.column("energy_kinetic").push_back(kin);
+      H.column("energy_elastic").push_back(el);
+      H.column("energy_work_gravity").push_back(E.work_gravity);
+      H.column("energy_work_walls").push_back(E.work_walls);
+      H.column("energy_work_fluid").push_back(E.work_external);
+      H.column("energy_dashpot").push_back(E.dashpot);
+      H.column("energy_friction").push_back(E.friction);
+      H.column("energy_hysteresis").push_back(E.hysteresis);
+      H.column("energy_rolling").push_back(E.rolling);
+      H.column("energy_bond_breakage").push_back(E.bond_breakage);
+      H.column("energy_local_damping").push_back(E.local_damping);
+      const double residual = p.energy_ledger ? kin + el - L.energy_at_start -
+                                                    (E.work_gravity + E.work_walls + E.work_external) + E.dissipated()
+                                              : 0.0;
+      H.column("energy_residual").push_back(residual);
+      if (p.energy_ledger) {
+        max_term = std::max({max_term, std::fabs(kin - rep.history.column("energy_kinetic").front()),
+                             std::fabs(E.work_gravity), std::fabs(E.work_walls), std::fabs(E.work_external),
+                             std::fabs(E.dissipated())});
+        if (max_term > 0) rep.energy_residual_max_relative = std::max(rep.energy_residual_max_relative, std::fabs(residual) / max_term);
+      }
+      H.column("coupling_interval").push_back(static_cast<double>(fluid ? L.coupling_interval : 0));
+      H.column("particles_removed").push_back(static_cast<double>(sys.removed_particles));
+      while (L.next_history_time <= sys.time + 0.5 * dt)
+        L.next_history_time += motion.active(sys.time) ? p.history_interval_shaking : p.history_interval;
+      char extra[200];
+      std::snprintf(extra, sizeof extra, "prototype t = %.4g s  vmax %.3g m/s  input %.3g g  MH bonds %.1f %%  p_ex %.3g..%.3g Pa",
+                    sys.time * N, m.max_speed, motion.acceleration(t) / (9.81 * N),
+                    100.0 * H.column("mh_bonds_intact_fraction").back(), H.column("excess_pressure_min").back(),
+                    H.column("excess_pressure_max").back());
+      prog.update((sys.time - t_run0) * N, extra);
     }
-    while (next_frame < frame_model_times.size() && sys.time - t0 >= frame_model_times[next_frame] - 0.5 * dt) {
-      rep.frames.push_back(make_frame(sys, fluid));
-      ++next_frame;
+    while (L.next_frame < frame_model_times.size() && sys.time >= frame_model_times[L.next_frame] - 0.5 * dt) {
+      rep.frames.push_back(make_frame(sys, fluid, coupling));
+      ++L.next_frame;
+    }
+    // Checkpoint at a fluid-step boundary, where the loop's state is smallest.
+    if (write_checkpoint && L.steps_done < L.steps_total && (!fluid || L.steps_since_fluid == 0)) {
+      const double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count() / 60.0;
+      const bool by_time = p.checkpoint_minutes > 0 && minutes >= p.checkpoint_minutes;
+      const bool by_steps = p.checkpoint_every_steps > 0 && L.steps_done % static_cast<uint64_t>(p.checkpoint_every_steps) == 0;
+      if (by_time || by_steps) {
+        rep.steps = static_cast<long>(L.steps_done);
+        rep.fluid_steps = static_cast<long>(L.fluid_steps);
+        write_checkpoint(rep);
+        last_checkpoint = std::chrono::steady_clock::now();
+        if (p.stop_after_checkpoint) throw StopRequested{};
+      }
     }
   }
-  if (rep.frames.back().time != sys.time) rep.frames.push_back(make_frame(sys, fluid));
-  rep.steps = static_cast<long>(nsteps);
+  (void)t_end;
+  if (rep.frames.empty() || rep.frames.back().time != sys.time) rep.frames.push_back(make_frame(sys, fluid, coupling));
+  rep.steps = static_cast<long>(L.steps_done);
+  rep.fluid_steps = static_cast<long>(L.fluid_steps);
+  rep.coupling_interval = L.coupling_interval;
   rep.fluid_seconds = fluid_seconds;
   rep.total_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   prog.finish();
   return rep;
 }
 
-void write_coupled_output(hid_t file, const CoupledRunReport& r, const Fluid* fluid) {
-  h5::write_1d(file, "/history/time", r.h_time);
-  h5::write_1d(file, "/history/max_particle_speed", r.h_max_speed);
-  h5::write_1d(file, "/history/excess_pressure_min", r.h_pmin);
-  h5::write_1d(file, "/history/excess_pressure_max", r.h_pmax);
-  h5::write_1d(file, "/history/energy_kinetic", r.h_kinetic);
-  h5::write_1d(file, "/history/mh_bonds_intact_fraction", r.h_mh_intact);
-  h5::write_1d(file, "/history/fluid_mass_residual", r.h_mass_residual);
-  for (std::size_t k = 0; k < r.frames.size(); ++k) {
-    const auto& f = r.frames[k];
-    char name[32];
-    std::snprintf(name, sizeof name, "/frames/%06zu", k);
-    auto g = h5::create_group(file, name);
-    h5::write_attribute(g, "time", f.time);
-    std::vector<double> pos, vel;
-    for (std::size_t i = 0; i < f.x.size(); ++i) { pos.push_back(f.x[i]); pos.push_back(f.y[i]); vel.push_back(f.vx[i]); vel.push_back(f.vy[i]); }
-    h5::write_2d(g, "particles/position", pos, 2);
-    h5::write_2d(g, "particles/velocity", vel, 2);
-    h5::write_1d(g, "particles/radius", f.radius);
-    h5::write_1d(g, "particles/omega", f.omega);
-    h5::write_1d(g, "particles/zone", f.zone);
-    if (fluid && !f.porosity.empty()) {
-      const std::size_t nx = static_cast<std::size_t>(fluid->state.nx);
-      h5::write_2d(g, "fluid/excess_pressure", f.excess_pressure, nx);
-      h5::write_2d(g, "fluid/porosity", f.porosity, nx);
-      // (ny, nx, 2) written as (ny*nx, 2) rows would lose the grid shape: store it 3D.
-      const hsize_t dims[3] = {static_cast<hsize_t>(fluid->state.ny), static_cast<hsize_t>(nx), 2};
-      h5::Handle space(H5Screate_simple(3, dims, nullptr), H5Sclose);
-      h5::Handle fg = h5::create_group(g, "fluid");
-      h5::Handle ds(H5Dcreate2(fg, "velocity", H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
-      H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.velocity.data());
-    }
+namespace {
+
+void write_frame(hid_t file, std::size_t k, const FrameRecord& f, const Fluid* fluid) {
+  char name[32];
+  std::snprintf(name, sizeof name, "/frames/%06zu", k);
+  auto g = h5::create_group(file, name);
+  h5::write_attribute(g, "time", f.time);
+  std::vector<double> pos, vel;
+  pos.reserve(2 * f.x.size());
+  vel.reserve(2 * f.x.size());
+  for (std::size_t i = 0; i < f.x.size(); ++i) { pos.push_back(f.x[i]); pos.push_back(f.y[i]); vel.push_back(f.vx[i]); vel.push_back(f.vy[i]); }
+  h5::write_2d(g, "particles/position", pos, 2);
+  h5::write_2d(g, "particles/velocity", vel, 2);
+  h5::write_1d(g, "particles/radius", f.radius);
+  h5::write_1d(g, "particles/omega", f.omega);
+  h5::write_1d(g, "particles/zone", f.zone);
+  h5::write_1d(g, "particles/id", f.id);
+  if (!f.magnus_ratio.empty()) h5::write_1d(g, "particles/magnus_ratio", f.magnus_ratio);
+  h5::write_1d(g, "bonds/i", f.bond_i);
+  h5::write_1d(g, "bonds/j", f.bond_j);
+  h5::write_1d(g, "bonds/kind", f.bond_kind);
+  int64_t mh = 0, cb = 0;
+  for (auto kind : f.bond_kind) { mh += kind == kMhBond; cb += kind == kContactBond; }
+  h5::write_attribute(g, "mh_bonds_intact", mh);
+  h5::write_attribute(g, "contact_bonds_intact", cb);
+  if (fluid && !f.porosity.empty()) {
+    const std::size_t nx = static_cast<std::size_t>(fluid->state.nx);
+    h5::write_2d(g, "fluid/excess_pressure", f.excess_pressure, nx);
+    h5::write_2d(g, "fluid/porosity", f.porosity, nx);
+    // (ny, nx, 2): stored 3D so the grid shape is kept.
+    const hsize_t dims[3] = {static_cast<hsize_t>(fluid->state.ny), static_cast<hsize_t>(nx), 2};
+    h5::Handle space(H5Screate_simple(3, dims, nullptr), H5Sclose);
+    h5::Handle fg = h5::open_group(g, "fluid");
+    h5::Handle ds(H5Dcreate2(fg, "velocity", H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+    H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.velocity.data());
   }
+}
+
+FrameRecord read_frame(hid_t file, const std::string& name) {
+  FrameRecord f;
+  auto g = h5::open_group(file, name);
+  f.time = h5::read_double_attribute(g, "time");
+  const auto pos = h5::read_2d<double>(g, "particles/position");
+  const auto vel = h5::read_2d<double>(g, "particles/velocity");
+  for (std::size_t i = 0; i < pos.rows; ++i) {
+    f.x.push_back(pos.data[2 * i]); f.y.push_back(pos.data[2 * i + 1]);
+    f.vx.push_back(vel.data[2 * i]); f.vy.push_back(vel.data[2 * i + 1]);
+  }
+  f.radius = h5::read_1d<double>(g, "particles/radius");
+  f.omega = h5::read_1d<double>(g, "particles/omega");
+  f.zone = h5::read_1d<int32_t>(g, "particles/zone");
+  f.id = h5::read_1d<uint64_t>(g, "particles/id");
+  if (h5::exists(g, "particles/magnus_ratio")) f.magnus_ratio = h5::read_1d<double>(g, "particles/magnus_ratio");
+  f.bond_i = h5::read_1d<int32_t>(g, "bonds/i");
+  f.bond_j = h5::read_1d<int32_t>(g, "bonds/j");
+  f.bond_kind = h5::read_1d<int32_t>(g, "bonds/kind");
+  if (h5::exists(g, "fluid/excess_pressure")) {
+    f.excess_pressure = h5::read_2d<double>(g, "fluid/excess_pressure").data;
+    f.porosity = h5::read_2d<double>(g, "fluid/porosity").data;
+    h5::Handle ds(H5Dopen2(g, "fluid/velocity", H5P_DEFAULT), H5Dclose);
+    f.velocity.resize(2 * f.porosity.size());
+    H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.velocity.data());
+  }
+  return f;
+}
+
+}  // namespace
+
+void write_coupled_output(hid_t file, const CoupledRunReport& r, const Fluid* fluid) {
+  const auto& H = r.history;
+  for (std::size_t k = 0; k < H.names.size(); ++k) h5::write_1d(file, "/history/" + H.names[k], H.columns[k]);
+  for (std::size_t k = 0; k < r.frames.size(); ++k) write_frame(file, k, r.frames[k], fluid);
   if (fluid) {
     const auto& s = fluid->state;
     auto g = h5::create_group(file, "/fluid");
@@ -194,7 +413,141 @@ bool read_fluid_state(const std::string& path, Fluid& fluid) {
   s.rho = h5::read_2d<double>(f, "/fluid/density").data;
   s.u = h5::read_2d<double>(f, "/fluid/face_velocity_x").data;
   s.v = h5::read_2d<double>(f, "/fluid/face_velocity_y").data;
+  if (h5::has_attribute(h5::open_group(f, "/fluid"), "porosity_floor_hits"))
+    s.porosity_floor_hits = h5::read_uint_attribute(h5::open_group(f, "/fluid"), "porosity_floor_hits");
   return true;
+}
+
+namespace {
+// The fluid's per-cell arrays, by name (the checkpoint stores them all).
+std::vector<std::pair<std::string, std::vector<double>*>> fluid_state_fields(FluidState& s) {
+  return {{"p", &s.p}, {"rho", &s.rho}, {"eps", &s.eps}, {"eps_old", &s.eps_old}, {"u", &s.u}, {"v", &s.v},
+          {"beta", &s.beta}, {"vbar_x", &s.vbar_x}, {"vbar_y", &s.vbar_y}, {"fx_extra", &s.fx_extra}, {"fy_extra", &s.fy_extra}};
+}
+}  // namespace
+
+void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSystem& sys, const Fluid* fluid,
+                             const std::string& fingerprint) {
+  auto g = h5::create_group(file, "/checkpoint");
+  const auto& L = r.loop;
+  h5::write_attribute(g, "fingerprint", fingerprint);
+  h5::write_uint_attribute(g, "steps_total", L.steps_total);
+  h5::write_uint_attribute(g, "steps_done", L.steps_done);
+  h5::write_uint_attribute(g, "steps_since_fluid", L.steps_since_fluid);
+  h5::write_int_attribute(g, "coupling_interval", L.coupling_interval);
+  h5::write_uint_attribute(g, "fluid_steps", L.fluid_steps);
+  h5::write_uint_attribute(g, "next_frame", L.next_frame);
+  h5::write_attribute(g, "next_history_time", L.next_history_time);
+  h5::write_uint_attribute(g, "mh_at_start", L.mh_at_start);
+  h5::write_uint_attribute(g, "contact_bonds_at_start", L.contact_bonds_at_start);
+  h5::write_attribute(g, "energy_at_start", L.energy_at_start);
+  h5::write_attribute(g, "face_angle_before", L.face_angle_before);
+  h5::write_attribute(g, "mass_residual_max", L.mass_residual_max);
+  h5::write_attribute(g, "energy_residual_max_relative", r.energy_residual_max_relative);
+  h5::write_uint_attribute(g, "threads", static_cast<uint64_t>(sys.threads()));
+  h5::write_1d(g, "monitor_ids", L.monitor_ids);
+  h5::write_1d(g, "monitor_origin", L.monitor_origin);
+  const auto& E = sys.energy;
+  h5::write_1d(g, "energy_ledger", std::vector<double>{E.work_gravity, E.work_walls, E.work_external, E.dashpot, E.friction,
+                                                       E.hysteresis, E.rolling, E.bond_breakage, E.local_damping});
+  h5::write_1d(g, "energy_ledger_state", sys.energy_ledger_state());
+  const auto& x = sys.external;
+  h5::write_uint_attribute(g, "external_enabled", x.enabled ? 1 : 0);
+  if (x.fx.size() == sys.particles.size()) {
+    h5::write_1d(g, "external/fx", x.fx);
+    h5::write_1d(g, "external/fy", x.fy);
+    h5::write_1d(g, "external/drag_rate", x.drag_rate);
+    h5::write_1d(g, "external/ux", x.ux);
+    h5::write_1d(g, "external/uy", x.uy);
+  }
+  if (fluid) {
+    // Every field of the fluid's state, so the next fluid step sees exactly what it would have.
+    const auto& st = fluid->state;
+    for (const auto& [name, v] : fluid_state_fields(const_cast<FluidState&>(st))) h5::write_1d(g, "fluid/" + name, *v);
+    h5::write_attribute(g, "fluid_time", st.time);
+    h5::write_uint_attribute(g, "fluid_steps_total", st.steps);
+    h5::write_uint_attribute(g, "fluid_porosity_floor_hits", st.porosity_floor_hits);
+    h5::write_attribute(g, "fluid_last_mass_residual", st.last_mass_residual);
+  }
+  h5::write_attribute(g, "complete", static_cast<int64_t>(1));
+}
+
+void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& sys, Fluid* fluid,
+                     const std::string& fingerprint) {
+  auto f = h5::open_file(path);
+  if (!h5::exists(f, "/checkpoint"))
+    throw InputError(path + " is not a shake-couple checkpoint (no /checkpoint); delete it or run without --resume");
+  auto g = h5::open_group(f, "/checkpoint");
+  if (!h5::has_attribute(g, "complete"))
+    throw InputError(path + " is an incomplete checkpoint; delete it to start over");
+  const std::string fp = h5::read_string_attribute(g, "fingerprint");
+  if (fp != fingerprint)
+    throw InputError("the checkpoint " + path + " was written with other inputs or options; delete it to start over, or "
+                     "rerun with the same command");
+  auto& L = rep.loop;
+  L.steps_total = h5::read_uint_attribute(g, "steps_total");
+  L.steps_done = h5::read_uint_attribute(g, "steps_done");
+  L.steps_since_fluid = h5::read_uint_attribute(g, "steps_since_fluid");
+  L.coupling_interval = h5::read_int_attribute(g, "coupling_interval");
+  L.fluid_steps = h5::read_uint_attribute(g, "fluid_steps");
+  L.next_frame = h5::read_uint_attribute(g, "next_frame");
+  L.next_history_time = h5::read_double_attribute(g, "next_history_time");
+  L.mh_at_start = h5::read_uint_attribute(g, "mh_at_start");
+  L.contact_bonds_at_start = h5::read_uint_attribute(g, "contact_bonds_at_start");
+  L.energy_at_start = h5::read_double_attribute(g, "energy_at_start");
+  L.face_angle_before = h5::read_double_attribute(g, "face_angle_before");
+  L.mass_residual_max = h5::read_double_attribute(g, "mass_residual_max");
+  rep.energy_residual_max_relative = h5::read_double_attribute(g, "energy_residual_max_relative");
+  const auto threads = h5::read_uint_attribute(g, "threads");
+  if (threads != static_cast<uint64_t>(sys.threads()))
+    log_warning("the checkpoint was written with " + std::to_string(threads) + " threads and this run uses " +
+                std::to_string(sys.threads()) + ": the result will not be bit-identical to an uninterrupted run");
+  L.monitor_ids = h5::read_1d<uint64_t>(g, "monitor_ids");
+  L.monitor_origin = h5::read_1d<double>(g, "monitor_origin");
+  const auto e = h5::read_1d<double>(g, "energy_ledger");
+  if (e.size() != 9) throw InputError(path + ": /checkpoint/energy_ledger has the wrong length; delete the checkpoint");
+  auto& E = sys.energy;
+  E.work_gravity = e[0]; E.work_walls = e[1]; E.work_external = e[2]; E.dashpot = e[3]; E.friction = e[4];
+  E.hysteresis = e[5]; E.rolling = e[6]; E.bond_breakage = e[7]; E.local_damping = e[8];
+  sys.restore_energy_ledger_state(h5::read_1d<double>(g, "energy_ledger_state"));
+  auto& x = sys.external;
+  x.enabled = h5::read_uint_attribute(g, "external_enabled") != 0;
+  if (h5::exists(g, "external/fx")) {
+    x.fx = h5::read_1d<double>(g, "external/fx");
+    x.fy = h5::read_1d<double>(g, "external/fy");
+    x.drag_rate = h5::read_1d<double>(g, "external/drag_rate");
+    x.ux = h5::read_1d<double>(g, "external/ux");
+    x.uy = h5::read_1d<double>(g, "external/uy");
+    if (x.fx.size() != sys.particles.size())
+      throw InputError(path + ": /checkpoint/external does not match the particles; delete the checkpoint");
+  }
+  if (fluid) {
+    auto& st = fluid->state;
+    for (const auto& [name, v] : fluid_state_fields(st)) {
+      if (!h5::exists(g, "fluid/" + name))
+        throw InputError(path + ": the checkpoint has no fluid field " + name + "; delete it to start over");
+      auto data = h5::read_1d<double>(g, "fluid/" + name);
+      if (data.size() != v->size() && !v->empty())
+        throw InputError(path + ": the checkpoint's fluid grid differs from this case's; delete it to start over");
+      *v = std::move(data);
+    }
+    st.time = h5::read_double_attribute(g, "fluid_time");
+    st.steps = h5::read_uint_attribute(g, "fluid_steps_total");
+    st.porosity_floor_hits = h5::read_uint_attribute(g, "fluid_porosity_floor_hits");
+    st.last_mass_residual = h5::read_double_attribute(g, "fluid_last_mass_residual");
+  }
+  rep.history = HistoryTable{};
+  for (const auto& name : h5::child_names(f, "/history")) rep.history.column(name) = h5::read_1d<double>(f, "/history/" + name);
+  // keep the column order of a fresh run
+  HistoryTable ordered;
+  for (const char* name : kHistoryNames)
+    if (const auto* c = rep.history.find(name)) ordered.column(name) = *c;
+  for (std::size_t k = 0; k < rep.history.names.size(); ++k)
+    if (!ordered.find(rep.history.names[k])) ordered.column(rep.history.names[k]) = rep.history.columns[k];
+  rep.history = std::move(ordered);
+  rep.frames.clear();
+  if (h5::exists(f, "/frames"))
+    for (const auto& name : h5::child_names(f, "/frames")) rep.frames.push_back(read_frame(f, "/frames/" + name));
 }
 
 }  // namespace mhslide

@@ -240,10 +240,11 @@ SlopeRun run_tiny_slope(const std::string& path, bool fluid_on) {
   for (int chunk = 0; chunk < 10; ++chunk) {
     CoupledRunReport rep = run_coupled(sys, fluid_on ? &fluid : nullptr, fluid_on ? &cpl : nullptr, p);
     out.nc = rep.coupling_interval;
-    for (std::size_t k = 0; k < rep.h_time.size(); ++k) {
-      out.max_p = std::max({out.max_p, std::fabs(rep.h_pmin[k]), std::fabs(rep.h_pmax[k])});
-      out.max_disk_speed = std::max(out.max_disk_speed, rep.h_max_speed[k]);
-      out.max_mass_residual = std::max(out.max_mass_residual, rep.h_mass_residual[k]);
+    const auto& H = rep.history;
+    for (std::size_t k = 0; k < H.rows(); ++k) {
+      out.max_p = std::max({out.max_p, std::fabs(H.find("excess_pressure_min")->at(k)), std::fabs(H.find("excess_pressure_max")->at(k))});
+      out.max_disk_speed = std::max(out.max_disk_speed, H.find("max_particle_speed")->at(k));
+      out.max_mass_residual = std::max(out.max_mass_residual, H.find("fluid_mass_residual")->at(k));
     }
     if (fluid_on) {
       double vmax = 0;

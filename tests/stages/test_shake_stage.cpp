@@ -1,0 +1,110 @@
+// shake-couple end to end on the shared tiny slope: base shaking with the fluid on, the study's
+// monitoring histories, checkpoints and --resume (bit for bit on one thread), refusal of a
+// corrupted or foreign checkpoint.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "io/hdf5.hpp"
+#include "stage_helpers.hpp"
+#include "tiny_slope.hpp"
+
+using namespace mhslide;
+using namespace mhslide::testing;
+namespace fs = std::filesystem;
+
+namespace {
+// The tiny slope's box is 0.40 m wide from x = 0; sea level 0.30 m. Cells of about 4 d50.
+std::string shake_options(const std::string& in, const std::string& out) {
+  return bin("shake-couple") + " --in " + in + " --out " + out +
+         " --fluid_x0 -0.1 --fluid_width 0.6 --fluid_height 0.30 --fluid_nx 20 --fluid_ny 10 --threads 1"
+         " --duration 2 --frame_times 1";
+}
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+}  // namespace
+
+TEST_CASE("shake-couple: the study's input drives the box; histories and frames in the contract's layout", "[stage]") {
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("shake");
+  const std::string in = (dir / "consolidate.h5").string(), out = (work / "shake.h5").string();
+  REQUIRE(run(shake_options(in, out), (work / "log").string()) == 0);
+  auto f = h5::open_file(out);
+  for (const char* name : {"time", "max_particle_speed", "input_acc", "acc_A", "acc_B", "disp_C", "disp_D",
+                           "mh_bonds_intact_fraction", "excess_pressure_min", "excess_pressure_max", "energy_kinetic",
+                           "energy_elastic", "energy_work_gravity", "energy_work_walls", "energy_work_fluid",
+                           "energy_dashpot", "energy_friction", "energy_hysteresis", "energy_bond_breakage"})
+    CHECK(h5::exists(f, std::string("/history/") + name));
+  const auto t = h5::read_1d<double>(f, "/history/time");
+  const auto a = h5::read_1d<double>(f, "/history/input_acc_nominal");
+  const auto x = h5::read_1d<double>(f, "/history/base_displacement");
+  REQUIRE(t.size() > 100);
+  // 2 s prototype of the 15-cycle ramp: 6 cycles, whose largest peak (at 5.75 cycles) is 5.75/15 of 0.5 g
+  // (N = 1000), sampled at history_interval_shaking = 1e-5 s (30 samples a cycle: within 0.6 % of it).
+  double peak = 0, xpeak = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) { peak = std::max(peak, std::fabs(a[k])); xpeak = std::max(xpeak, std::fabs(x[k])); }
+  CHECK(peak == Approx(0.5 * 9.81 * 1000 * 5.75 / 15.0).epsilon(0.01));
+  CHECK(xpeak == Approx(peak / std::pow(2 * 3.14159265358979 * 3000, 2)).epsilon(0.02));
+  // Frames at the start, at 1 s prototype and at the end, with the fluid fields and the intact bonds.
+  const auto frames = h5::child_names(f, "/frames");
+  REQUIRE(frames.size() == 3);
+  for (const auto& k : frames) {
+    const std::string g = "/frames/" + k;
+    CHECK(h5::exists(f, g + "/fluid/excess_pressure"));
+    CHECK(h5::exists(f, g + "/fluid/velocity"));
+    CHECK(h5::exists(f, g + "/fluid/porosity"));
+    CHECK(h5::exists(f, g + "/bonds/i"));
+  }
+  CHECK(h5::read_double_attribute(h5::open_group(f, "/frames/000001"), "time") == Approx(1e-3).margin(3e-6));
+  CHECK_FALSE(fs::exists(work / "shake.checkpoint.h5"));
+  fs::remove_all(work);
+}
+
+TEST_CASE("shake-couple --resume continues a checkpoint bit for bit; corrupted or foreign checkpoints are refused", "[stage]") {
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("resume");
+  const std::string in = (dir / "consolidate.h5").string();
+  const std::string whole = (work / "whole.h5").string(), parts = (work / "parts.h5").string();
+  const std::string ckpt = (work / "parts.checkpoint.h5").string();
+  REQUIRE(run(shake_options(in, whole) + " --checkpoint_every_steps 500", (work / "log.whole").string()) == 0);
+  // Interrupted after its first checkpoint, then resumed by the same command.
+  REQUIRE(run(shake_options(in, parts) + " --checkpoint_every_steps 500 --stop_after_checkpoint", (work / "log.1").string()) == 0);
+  REQUIRE(fs::exists(ckpt));
+  CHECK_FALSE(fs::exists(parts));
+  REQUIRE(run(shake_options(in, parts) + " --checkpoint_every_steps 500 --resume", (work / "log.2").string()) == 0);
+  CHECK(slurp((work / "log.2").string()).find("resuming from") != std::string::npos);
+  CHECK_FALSE(fs::exists(ckpt));
+  {
+    auto a = h5::open_file(whole), b = h5::open_file(parts);
+    for (const char* d : {"/particles/position", "/particles/velocity"}) {
+      const auto va = h5::read_2d<double>(a, d).data, vb = h5::read_2d<double>(b, d).data;
+      REQUIRE(va.size() == vb.size());
+      CHECK(va == vb);  // bit for bit
+    }
+    CHECK(h5::read_1d<double>(a, "/particles/omega") == h5::read_1d<double>(b, "/particles/omega"));
+    for (const char* d : {"/history/time", "/history/acc_A", "/history/excess_pressure_max", "/history/energy_dashpot"})
+      CHECK(h5::read_1d<double>(a, d) == h5::read_1d<double>(b, d));
+    CHECK(h5::read_2d<double>(a, "/fluid/excess_pressure").data == h5::read_2d<double>(b, "/fluid/excess_pressure").data);
+    CHECK(h5::child_names(a, "/frames") == h5::child_names(b, "/frames"));
+  }
+  // A truncated checkpoint is refused with exit 2, naming the checkpoint; nothing is written.
+  const std::string cut = (work / "cut.h5").string(), cut_ckpt = (work / "cut.checkpoint.h5").string();
+  REQUIRE(run(shake_options(in, cut) + " --checkpoint_every_steps 500 --stop_after_checkpoint", (work / "log.3").string()) == 0);
+  REQUIRE(fs::exists(cut_ckpt));
+  fs::resize_file(cut_ckpt, fs::file_size(cut_ckpt) / 2);
+  CHECK(run(shake_options(in, cut) + " --checkpoint_every_steps 500 --resume", (work / "log.4").string()) == 2);
+  CHECK(slurp((work / "log.4").string()).find("checkpoint") != std::string::npos);
+  CHECK_FALSE(fs::exists(cut));
+  // A checkpoint of another command (another history interval) is refused too.
+  fs::remove(cut_ckpt);
+  REQUIRE(run(shake_options(in, cut) + " --checkpoint_every_steps 500 --stop_after_checkpoint", (work / "log.5").string()) == 0);
+  CHECK(run(shake_options(in, cut) + " --checkpoint_every_steps 500 --resume --history_interval 2e-4", (work / "log.6").string()) == 2);
+  CHECK(slurp((work / "log.6").string()).find("other inputs or options") != std::string::npos);
+  fs::remove_all(work);
+}
