@@ -4,6 +4,7 @@
 // mapping and the reaction on the fluid. Called once per fluid step; the drag is then applied by
 // the DEM integrator implicitly at every DEM step with the current disk velocity.
 #include <cstdint>
+#include <vector>
 
 #include "coupling/drag_laws.hpp"
 #include "coupling/magnus.hpp"
@@ -48,8 +49,17 @@ class Coupling {
   void fluid_forces_on_particles(DemSystem& sys, Fluid& fluid);
 
  private:
-  // Work arrays kept between calls (no allocation or page faults per update).
-  std::vector<double> solid_, part_, sum_v_, sum_kv_, sum_kvx_, sum_kvy_, mag_x_, mag_y_, fsum_v_, fpart_;
+  // The disks go in chunks of kChunk consecutive disks, handed to the threads dynamically; each
+  // chunk sums into its own cells, over the band of grid rows its disks touch (the DEM keeps the
+  // disks sorted by cell, y-major, so a chunk covers a few rows), and the cells then add the
+  // chunks in chunk order: the same bits whatever the thread count and whichever thread took a
+  // chunk. The buffers are kept between calls (no allocation or page faults per update).
+  static constexpr long kChunk = 4096;
+  struct MapSums { double solid = 0, v = 0, kv = 0, kvx = 0, kvy = 0; };
+  struct ForceSums { double mx = 0, my = 0, v = 0; };
+  std::vector<std::vector<MapSums>> map_chunks_;
+  std::vector<std::vector<ForceSums>> force_chunks_;
+  std::vector<long> band_;  // first and last row per chunk
 };
 
 }  // namespace mhslide

@@ -20,7 +20,8 @@ struct FluidProperties {
 inline double drag_ergun_wen_yu(const FluidProperties& f, double eps, double d, double w) {
   eps = std::clamp(eps, 1e-6, 1.0);
   const double solid = 1.0 - eps;
-  if (eps <= 0.8) return 150.0 * solid * f.viscosity / (eps * d * d) + 1.75 * f.density * w / d;
+  // (1.75 rho/d) w: the divisions do not wait for w (the coupling evaluates this for every disk).
+  if (eps <= 0.8) return 150.0 * solid * f.viscosity / (eps * d * d) + 1.75 * f.density / d * w;
   const double re = eps * f.density * w * d / f.viscosity;
   // Written without the division by w so that it keeps its Stokes limit at w = 0.
   if (re < 1000.0) return 18.0 * f.viscosity * std::pow(eps, -2.65) * (1.0 + 0.15 * std::pow(re, 0.687)) / (d * d);

@@ -36,6 +36,21 @@ inline double disk_rectangle_overlap(double cx, double cy, double r, double x0, 
          disk_quadrant_area(r, x1 - cx, y0 - cy) + disk_quadrant_area(r, x0 - cx, y0 - cy);
 }
 
+// Area of the disk of radius r beyond a chord at distance h >= 0 from its centre (the circular
+// segment r^2 acos(h/r) - h sqrt(r^2 - h^2); 0 for h >= r). Computed directly, not as the
+// difference of two large areas, so that a thin sliver keeps its relative accuracy.
+inline double disk_cap_area(double r, double h) {
+  if (h >= r) return 0.0;
+  h = std::max(h, 0.0);
+  return r * r * std::acos(h / r) - h * std::sqrt(std::max(0.0, (r - h) * (r + h)));
+}
+
+// Area of the disk of radius r centred at the origin in the half-plane {X <= a}, with the disk's
+// total area `full` (the caller's pi r^2): the cap itself when a < 0, else full minus the cap.
+inline double disk_half_plane_area(double r, double a, double full) {
+  return a < 0.0 ? disk_cap_area(r, -a) : full - disk_cap_area(r, a);
+}
+
 inline double porosity_3d_from_2d(double eps_2d) {
   const double solid = std::max(0.0, 1.0 - eps_2d);
   return 1.0 - kXuYuCoefficient * solid * std::sqrt(solid);

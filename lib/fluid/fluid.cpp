@@ -50,61 +50,18 @@ void Fluid::initialize(const FluidParams& p, double gravity) {
   s.v.assign(static_cast<std::size_t>(p.nx * (p.ny + 1)), 0.0);
 }
 
-double Fluid::hydrostatic_density(double y) const {
-  // rho = rho_ref exp((p - p_ref)/K) and dp/dz = rho g give 1/rho = 1/rho_top - g z / K.
-  const double rho_top = params.properties.density * std::exp((params.surface_pressure - kReferencePressure) / params.bulk_modulus);
-  const double z = std::max(0.0, params.y0 + params.height - y);
-  return 1.0 / (1.0 / rho_top - state.gravity * z / params.bulk_modulus);
+double Fluid::hydrostatic_top_density() const {
+  return params.properties.density * std::exp((params.surface_pressure - kReferencePressure) / params.bulk_modulus);
 }
 
 double Fluid::hydrostatic_pressure(double y) const {
-  const double rho_top = params.properties.density * std::exp((params.surface_pressure - kReferencePressure) / params.bulk_modulus);
-  return params.surface_pressure + params.bulk_modulus * std::log(hydrostatic_density(y) / rho_top);
-}
-
-long Fluid::cell_index_at(double x, double y) const {
-  const auto& s = state;
-  const long i = static_cast<long>(std::floor((x - s.x0) / s.dx)), j = static_cast<long>(std::floor((y - s.y0) / s.dy));
-  if (i < 0 || j < 0 || i >= s.nx || j >= s.ny) return -1;
-  return j * s.nx + i;
+  const double rho_top = hydrostatic_top_density();
+  return params.surface_pressure + params.bulk_modulus * std::log(hydrostatic_density_from_top(rho_top, y) / rho_top);
 }
 
 double Fluid::porosity_at(double x, double y) const {
   const long c = cell_index_at(x, y);
   return c < 0 ? 1.0 : state.eps[c];
-}
-
-void Fluid::velocity_at(double x, double y, double& ux, double& uy) const {
-  const auto& s = state;
-  // u on x-faces at (x0 + i dx, y0 + (j + 1/2) dy); v on y-faces at (x0 + (i + 1/2) dx, y0 + j dy).
-  auto bilinear = [](const std::vector<double>& f, long ni, long nj, double fi, double fj) {
-    fi = std::clamp(fi, 0.0, static_cast<double>(ni - 1));
-    fj = std::clamp(fj, 0.0, static_cast<double>(nj - 1));
-    const long i0 = std::min(static_cast<long>(fi), ni - 2 < 0 ? 0 : ni - 2), j0 = std::min(static_cast<long>(fj), nj - 2 < 0 ? 0 : nj - 2);
-    const double a = fi - i0, b = fj - j0;
-    auto at = [&](long i, long j) { return f[static_cast<std::size_t>(j * ni + i)]; };
-    return (1 - a) * (1 - b) * at(i0, j0) + a * (1 - b) * at(i0 + 1, j0) + (1 - a) * b * at(i0, j0 + 1) + a * b * at(i0 + 1, j0 + 1);
-  };
-  ux = bilinear(s.u, s.nx + 1, s.ny, (x - s.x0) / s.dx, (y - s.y0) / s.dy - 0.5);
-  uy = bilinear(s.v, s.nx, s.ny + 1, (x - s.x0) / s.dx - 0.5, (y - s.y0) / s.dy);
-}
-
-void Fluid::excess_pressure_gradient_at(double x, double y, double& gx, double& gy) const {
-  const auto& s = state;
-  gx = gy = 0.0;
-  const long c = cell_index_at(x, y);
-  if (c < 0) return;
-  const long i = c % s.nx, j = c / s.nx;
-  const double pc = s.p[c];
-  auto pv = [&](long ii, long jj) -> double {  // boundary value outside the grid
-    if (ii < 0 || ii >= s.nx || jj >= s.ny) return 0.0;
-    if (jj < 0) return params.bottom_excess_pressure;
-    return s.p[s.cell(ii, jj)];
-  };
-  const double hxl = i > 0 ? s.dx : 0.5 * s.dx, hxr = i + 1 < s.nx ? s.dx : 0.5 * s.dx;
-  const double hyl = j > 0 ? s.dy : 0.5 * s.dy, hyr = j + 1 < s.ny ? s.dy : 0.5 * s.dy;
-  gx = 0.5 * ((pv(i + 1, j) - pc) / hxr + (pc - pv(i - 1, j)) / hxl);
-  gy = 0.5 * ((pv(i, j + 1) - pc) / hyr + (pc - pv(i, j - 1)) / hyl);
 }
 
 double Fluid::total_mass() const {
@@ -136,6 +93,16 @@ double Fluid::advective_time_step_limit(double cfl) const {
   return m > 0 ? cfl * std::min(state.dx, state.dy) / m : 1e300;
 }
 
+// How the step is organised (docs/fluid.md, "Cost"): two parallel regions around the pressure
+// solve, each thread owning the rows [ny t/T, ny (t+1)/T) of cells, x-faces and y-faces (the last
+// thread also the top y-face row). The first region runs the predictor, the implicit drag and the
+// assembly of the pressure equation row by row (the y-faces of row j + 1 before the cells of row
+// j; a thread computes its upper neighbour's first y-face row once more into a buffer of its own,
+// with the same bits, instead of waiting for it). Face averages are formed where they are used.
+// The second region updates u, v, p' and rho and gathers the mass balance's sums per row (added in
+// row order: the same bits whatever the thread count). Divisions by the grid's constants are
+// multiplications by their reciprocals, and the predictor and the implicit drag share one
+// division per face: the same formulas, to round-off.
 void Fluid::step(double dt) {
   FluidState& s = state;
   const long nx = s.nx, ny = s.ny;
@@ -154,124 +121,176 @@ void Fluid::step(double dt) {
   std::vector<double>& rho_h = w.rho_h; rho_h.resize(ny);
   std::vector<double>& p_h = w.p_h; p_h.resize(ny);
   for (long j = 0; j < ny; ++j) { rho_h[j] = hydrostatic_density(s.cell_y(j)); p_h[j] = hydrostatic_pressure(s.cell_y(j)); }
-  // Density departure from the hydrostatic profile, per cell (exactly 0 at rest).
-  std::vector<double>& drho = w.drho; drho.resize(nc);
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j < ny; ++j)
-    for (long i = 0; i < nx; ++i) drho[s.cell(i, j)] = s.rho[s.cell(i, j)] - rho_h[j];
-  auto cellv = [&](const std::vector<double>& f, long i, long j) { return f[s.cell(std::clamp(i, 0L, nx - 1), std::clamp(j, 0L, ny - 1))]; };
-  // Face averages of cell fields (boundary faces take the inner cell).
-  auto xface_avg = [&](const std::vector<double>& f, long i, long j) { return 0.5 * (cellv(f, i - 1, j) + cellv(f, i, j)); };
-  auto yface_avg = [&](const std::vector<double>& f, long i, long j) { return 0.5 * (cellv(f, i, j - 1) + cellv(f, i, j)); };
-  auto pval = [&](long i, long j) -> double {
-    if (i < 0 || i >= nx || j >= ny) return 0.0;
-    if (j < 0) return params.bottom_excess_pressure;
-    return s.p[s.cell(i, j)];
-  };
-  // Face values of the cell fields, once per step (boundary faces take the inner cell).
   const std::size_t nux = static_cast<std::size_t>((nx + 1) * ny), nvy = static_cast<std::size_t>(nx * (ny + 1));
-  for (auto* v : {&w.ex, &w.rx, &w.bx, &w.vbx, &w.fxx, &w.us, &w.Du}) v->resize(nux);
-  for (auto* v : {&w.ey, &w.ry, &w.by, &w.vby, &w.fyy, &w.dry, &w.vs, &w.Dv}) v->resize(nvy);
-  auto &ex = w.ex, &rx = w.rx, &bx = w.bx, &vbx = w.vbx, &fxx = w.fxx;
-  auto &ey = w.ey, &ry = w.ry, &by = w.by, &vby = w.vby, &fyy = w.fyy, &dry = w.dry;
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j < ny; ++j)
-    for (long i = 0; i <= nx; ++i) {
-      const std::size_t f = s.uface(i, j);
-      ex[f] = xface_avg(s.eps, i, j); rx[f] = xface_avg(s.rho, i, j); bx[f] = xface_avg(s.beta, i, j);
-      vbx[f] = xface_avg(s.vbar_x, i, j); fxx[f] = xface_avg(s.fx_extra, i, j);
-    }
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j <= ny; ++j)
-    for (long i = 0; i < nx; ++i) {
-      const std::size_t f = s.vface(i, j);
-      ey[f] = yface_avg(s.eps, i, j); ry[f] = yface_avg(s.rho, i, j); by[f] = yface_avg(s.beta, i, j);
-      vby[f] = yface_avg(s.vbar_y, i, j); fyy[f] = yface_avg(s.fy_extra, i, j); dry[f] = yface_avg(drho, i, j);
-    }
-  w.u0 = s.u;
-  w.v0 = s.v;
-  const std::vector<double>& u0 = w.u0;
-  const std::vector<double>& v0 = w.v0;
-  auto U = [&](long i, long j) { return u0[s.uface(std::clamp(i, 0L, nx), std::clamp(j, 0L, ny - 1))]; };
-  auto V = [&](long i, long j) { return v0[s.vface(std::clamp(i, 0L, nx - 1), std::clamp(j, 0L, ny))]; };
-
-  // 1-2. Predictor and 3. implicit drag on x-faces.
-  auto &us = w.us, &vs = w.vs, &Du = w.Du, &Dv = w.Dv;
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j < ny; ++j)
-    for (long i = 0; i <= nx; ++i) {
-      const std::size_t fi = s.uface(i, j);
-      const double e = ex[fi], r = rx[fi], b = bx[fi];
-      const double uc = u0[fi];
-      double acc = 0.0;
-      if (i > 0 && i < nx) {
-        const double va = 0.25 * (V(i - 1, j) + V(i, j) + V(i - 1, j + 1) + V(i, j + 1));
-        const double dudx = uc > 0 ? (uc - U(i - 1, j)) / dx : (U(i + 1, j) - uc) / dx;
-        const double dudy = va > 0 ? (uc - U(i, j - 1)) / dy : (U(i, j + 1) - uc) / dy;
-        const double lap = (U(i + 1, j) - 2 * uc + U(i - 1, j)) / (dx * dx) + (U(i, j + 1) - 2 * uc + U(i, j - 1)) / (dy * dy);
-        const double gradp = (pval(i, j) - pval(i - 1, j)) / dx;
-        acc = (-e * r * (uc * dudx + va * dudy) + e * mu * lap - e * gradp - fxx[fi]) / (e * r);
-      } else {
-        // Open boundary face: pressure force from the boundary value half a cell away.
-        const long ic = i == 0 ? 0 : nx - 1;
-        const double gradp = i == 0 ? (pval(0, j) - 0.0) / (0.5 * dx) : (0.0 - pval(nx - 1, j)) / (0.5 * dx);
-        acc = (-e * gradp - cellv(s.fx_extra, ic, j)) / (e * r);
-      }
-      const double ustar = uc + dt * acc;
-      us[fi] = (e * r * ustar + dt * b * vbx[fi]) / (e * r + dt * b);
-      Du[fi] = dt * e / (e * r + dt * b);
-    }
-  // y-faces, with the buoyancy of the density departure.
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j <= ny; ++j)
-    for (long i = 0; i < nx; ++i) {
-      const std::size_t fj = s.vface(i, j);
-      const double e = ey[fj], r = ry[fj], b = by[fj];
-      const double vc = v0[fj];
-      double acc = 0.0;
-      if (j > 0 && j < ny) {
-        const double ua = 0.25 * (U(i, j - 1) + U(i + 1, j - 1) + U(i, j) + U(i + 1, j));
-        const double dvdx = ua > 0 ? (vc - V(i - 1, j)) / dx : (V(i + 1, j) - vc) / dx;
-        const double dvdy = vc > 0 ? (vc - V(i, j - 1)) / dy : (V(i, j + 1) - vc) / dy;
-        const double lap = (V(i + 1, j) - 2 * vc + V(i - 1, j)) / (dx * dx) + (V(i, j + 1) - 2 * vc + V(i, j - 1)) / (dy * dy);
-        const double gradp = (pval(i, j) - pval(i, j - 1)) / dy;
-        const double body = -e * dry[fj] * g;
-        acc = (-e * r * (ua * dvdx + vc * dvdy) + e * mu * lap - e * gradp + body - fyy[fj]) / (e * r);
-      } else {
-        const long jc = j == 0 ? 0 : ny - 1;
-        const double gradp = j == 0 ? (pval(i, 0) - params.bottom_excess_pressure) / (0.5 * dy) : (0.0 - pval(i, ny - 1)) / (0.5 * dy);
-        acc = (-e * gradp - e * drho[s.cell(i, jc)] * g - cellv(s.fy_extra, i, jc)) / (e * r);
-      }
-      const double vstar = vc + dt * acc;
-      vs[fj] = (e * r * vstar + dt * b * vby[fj]) / (e * r + dt * b);
-      Dv[fj] = dt * e / (e * r + dt * b);
-    }
-
-  // 4. Pressure-Helmholtz correction: SPD system for the increment q (0 on every boundary), solved
-  // matrix-free on the five-point stencil (fluid/pressure_solver.hpp).
-  system_.resize(nx, ny);
+  for (auto* v : {&w.rx, &w.us, &w.Du}) v->resize(nux);   // rx: eps rho on the x-faces
+  for (auto* v : {&w.ry, &w.vs, &w.Dv}) v->resize(nvy);   // ry: eps rho on the y-faces
+  if (system_.nx != nx || system_.ny != ny || system_.diag.size() != nc) system_.resize(nx, ny);
   std::vector<double>& rhs = w.rhs;
   rhs.resize(nc);
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j < ny; ++j)
-    for (long i = 0; i < nx; ++i) {
-      const std::size_t c = s.cell(i, j);
-      const double csq = K / s.rho[c];
-      const std::size_t fw = s.uface(i, j), fe = s.uface(i + 1, j), fs = s.vface(i, j), fn = s.vface(i, j + 1);
-      const double ew = ex[fw] * rx[fw], ee = ex[fe] * rx[fe], es = ey[fs] * ry[fs], en = ey[fn] * ry[fn];
-      const double div = (ee * us[fe] - ew * us[fw]) / dx + (en * vs[fn] - es * vs[fs]) / dy;
-      // Neighbour coefficients; a boundary neighbour is the Dirichlet value half a cell away.
-      const double as = es * Dv[s.vface(i, j)] / (dy * (j > 0 ? dy : 0.5 * dy));
-      const double aw = ew * Du[s.uface(i, j)] / (dx * (i > 0 ? dx : 0.5 * dx));
-      const double ae = ee * Du[s.uface(i + 1, j)] / (dx * (i + 1 < nx ? dx : 0.5 * dx));
-      const double an = en * Dv[s.vface(i, j + 1)] / (dy * (j + 1 < ny ? dy : 0.5 * dy));
-      system_.diag[c] = s.eps[c] / (csq * dt) + as + aw + ae + an;
-      system_.south[c] = j > 0 ? as : 0.0;
-      system_.west[c] = i > 0 ? aw : 0.0;
-      system_.east[c] = i + 1 < nx ? ae : 0.0;
-      system_.north[c] = j + 1 < ny ? an : 0.0;
-      rhs[c] = -((s.eps[c] - s.eps_old[c]) * s.rho[c] / dt + div);
+  const double bottom = params.bottom_excess_pressure;
+  const double* P = s.p.data();
+  const double* EPS = s.eps.data();
+  const double* RHO = s.rho.data();
+  const double* BETA = s.beta.data();
+  const double* VBX = s.vbar_x.data();
+  const double* VBY = s.vbar_y.data();
+  const double* FX = s.fx_extra.data();
+  const double* FY = s.fy_extra.data();
+  const double* U0 = s.u.data();  // u^n, v^n: the state is only overwritten after the solve
+  const double* V0 = s.v.data();
+  const long nu = nx + 1;  // x-faces per row
+  // Reciprocals of the grid's constant denominators (a multiplication costs a fraction of a division).
+  const double idx = 1.0 / dx, idy = 1.0 / dy, idx2 = 1.0 / (dx * dx), idy2 = 1.0 / (dy * dy);
+  const double ihdx = 1.0 / (0.5 * dx), ihdy = 1.0 / (0.5 * dy);
+  const double idt = 1.0 / dt, iKdt = 1.0 / (K * dt);
+
+  // 1-2. Predictor and 3. implicit drag on the x-faces of row j (u on face (i, j) at x0 + i dx).
+  auto xface_row = [&](long j) {
+    const double* pr = P + j * nx;
+    const double* er = EPS + j * nx;
+    const double* rr = RHO + j * nx;
+    const double* br = BETA + j * nx;
+    const double* vr = VBX + j * nx;
+    const double* fr = FX + j * nx;
+    const double* u = U0 + j * nu;
+    const double* us_ = j > 0 ? U0 + (j - 1) * nu : u;        // row j - 1 (clamped)
+    const double* un_ = j + 1 < ny ? U0 + (j + 1) * nu : u;   // row j + 1 (clamped)
+    const double* vlo = V0 + j * nx;                          // y-faces below and above the row
+    const double* vhi = V0 + (j + 1) * nx;
+    double* rx = w.rx.data() + j * nu;
+    double* us = w.us.data() + j * nu;
+    double* Du = w.Du.data() + j * nu;
+    for (long i = 0; i <= nx; ++i) {
+      const long il = i > 0 ? i - 1 : 0, ir = i < nx ? i : nx - 1;  // the cells either side (clamped)
+      const double e = 0.5 * (er[il] + er[ir]), r = 0.5 * (rr[il] + rr[ir]), b = 0.5 * (br[il] + br[ir]);
+      const double vb = 0.5 * (vr[il] + vr[ir]);
+      const double uc = u[i];
+      const double er = e * r;
+      double force;  // eps rho du/dt of the predictor (N/m^3): advection, viscosity, pressure, Magnus
+      if (i > 0 && i < nx) {
+        const double fxx = 0.5 * (fr[il] + fr[ir]);
+        const double va = 0.25 * (vlo[i - 1] + vlo[i] + vhi[i - 1] + vhi[i]);
+        const double dudx = uc > 0 ? (uc - u[i - 1]) * idx : (u[i + 1] - uc) * idx;
+        const double dudy = va > 0 ? (uc - us_[i]) * idy : (un_[i] - uc) * idy;
+        const double lap = (u[i + 1] - 2 * uc + u[i - 1]) * idx2 + (un_[i] - 2 * uc + us_[i]) * idy2;
+        const double gradp = (pr[i] - pr[i - 1]) * idx;
+        force = -er * (uc * dudx + va * dudy) + e * mu * lap - e * gradp - fxx;
+      } else {
+        // Open boundary face: pressure force from the boundary value half a cell away.
+        const double gradp = i == 0 ? (pr[0] - 0.0) * ihdx : (0.0 - pr[nx - 1]) * ihdx;
+        force = -e * gradp - fr[i == 0 ? 0 : nx - 1];
+      }
+      // u* = u + dt force/(eps rho), then the implicit drag u** = (eps rho u* + dt beta vbar)/(eps rho + dt beta).
+      const double inv = 1.0 / (er + dt * b);
+      rx[i] = er;
+      us[i] = (er * uc + dt * (force + b * vb)) * inv;
+      Du[i] = dt * e * inv;
     }
+  };
+  // The y-faces of row j (v on face (i, j) at y0 + j dy), with the buoyancy of the density
+  // departure rho - rho_h; into ry/vs/Dv at row j, or into the given buffers.
+  auto yface_row = [&](long j, double* ry, double* vs, double* Dv) {
+    const long jl = j > 0 ? j - 1 : 0, jr = j < ny ? j : ny - 1;  // the cells below and above (clamped)
+    const double* el = EPS + jl * nx; const double* eh = EPS + jr * nx;
+    const double* rl = RHO + jl * nx; const double* rh = RHO + jr * nx;
+    const double* bl = BETA + jl * nx; const double* bh = BETA + jr * nx;
+    const double* vl = VBY + jl * nx; const double* vh = VBY + jr * nx;
+    const double* fl = FY + jl * nx; const double* fh = FY + jr * nx;
+    const double* pl = P + jl * nx; const double* ph = P + jr * nx;
+    const double rhl = rho_h[jl], rhh = rho_h[jr];
+    const double* v = V0 + j * nx;
+    const double* vsouth = j > 0 ? V0 + (j - 1) * nx : v;
+    const double* vnorth = j < ny ? V0 + (j + 1) * nx : v;
+    const double* ulo = U0 + jl * nu;  // x-faces of the cell rows below and above
+    const double* uhi = U0 + jr * nu;
+    const bool interior = j > 0 && j < ny;
+    for (long i = 0; i < nx; ++i) {
+      const long iw = i > 0 ? i - 1 : 0, ie = i + 1 < nx ? i + 1 : nx - 1;  // clamped neighbours
+      const double e = 0.5 * (el[i] + eh[i]), r = 0.5 * (rl[i] + rh[i]), b = 0.5 * (bl[i] + bh[i]);
+      const double vb = 0.5 * (vl[i] + vh[i]);
+      const double vc = v[i];
+      const double er = e * r;
+      double force;
+      if (interior) {
+        const double fyy = 0.5 * (fl[i] + fh[i]);
+        const double dry = 0.5 * ((rl[i] - rhl) + (rh[i] - rhh));
+        const double ua = 0.25 * (ulo[i] + ulo[i + 1] + uhi[i] + uhi[i + 1]);
+        const double dvdx = ua > 0 ? (vc - v[iw]) * idx : (v[ie] - vc) * idx;
+        const double dvdy = vc > 0 ? (vc - vsouth[i]) * idy : (vnorth[i] - vc) * idy;
+        const double lap = (v[ie] - 2 * vc + v[iw]) * idx2 + (vnorth[i] - 2 * vc + vsouth[i]) * idy2;
+        const double gradp = (ph[i] - pl[i]) * idy;
+        const double body = -e * dry * g;
+        force = -er * (ua * dvdx + vc * dvdy) + e * mu * lap - e * gradp + body - fyy;
+      } else {
+        const double gradp = j == 0 ? (ph[i] - bottom) * ihdy : (0.0 - pl[i]) * ihdy;
+        const double drc = j == 0 ? rh[i] - rhh : rl[i] - rhl;
+        force = -e * gradp - e * drc * g - (j == 0 ? fh[i] : fl[i]);
+      }
+      const double inv = 1.0 / (er + dt * b);
+      ry[i] = er;
+      vs[i] = (er * vc + dt * (force + b * vb)) * inv;
+      Dv[i] = dt * e * inv;
+    }
+  };
+  // 4. The pressure-Helmholtz equation of row j: the SPD system for the increment q (0 on every
+  // boundary), with a boundary neighbour the Dirichlet value half a cell away. The y-faces of the
+  // row's top are read from (ry_n, vs_n, Dv_n).
+  auto assemble_row = [&](long j, const double* ry_n, const double* vs_n, const double* Dv_n) {
+    const double* rx = w.rx.data() + j * nu;
+    const double* us = w.us.data() + j * nu;
+    const double* Du = w.Du.data() + j * nu;
+    const double* ry_s = w.ry.data() + j * nx;
+    const double* vs_s = w.vs.data() + j * nx;
+    const double* Dv_s = w.Dv.data() + j * nx;
+    // 1/(h h_nb): h_nb = h inside, h/2 to a boundary value.
+    const double ias = 1.0 / (dy * (j > 0 ? dy : 0.5 * dy)), ian = 1.0 / (dy * (j + 1 < ny ? dy : 0.5 * dy));
+    const double iax = 1.0 / (dx * dx), iax_edge = 1.0 / (dx * (0.5 * dx));
+    double* __restrict diag = system_.diag.data() + j * nx;
+    double* __restrict east = system_.east.data() + j * nx;
+    double* __restrict north = system_.north.data() + j * nx;
+    for (long i = 0; i < nx; ++i) {
+      const std::size_t c = static_cast<std::size_t>(j * nx + i);
+      const double ew = rx[i], ee = rx[i + 1], es = ry_s[i], en = ry_n[i];
+      const double div = (ee * us[i + 1] - ew * us[i]) * idx + (en * vs_n[i] - es * vs_s[i]) * idy;
+      const double as = es * Dv_s[i] * ias;
+      const double aw = ew * Du[i] * (i > 0 ? iax : iax_edge);
+      const double ae = ee * Du[i + 1] * (i + 1 < nx ? iax : iax_edge);
+      const double an = en * Dv_n[i] * ian;
+      // eps/(c^2 dt) with c^2 = K/rho.
+      diag[i] = EPS[c] * RHO[c] * iKdt + as + aw + ae + an;
+      // The solver reads a_e and a_n; a_w(c) = a_e(c - 1) and a_s(c) = a_n(c - nx) are the same
+      // numbers (the same face, the same expression).
+      east[i] = i + 1 < nx ? ae : 0.0;
+      north[i] = j + 1 < ny ? an : 0.0;
+      rhs[c] = -((EPS[c] - s.eps_old[c]) * RHO[c] * idt + div);
+    }
+  };
+#pragma omp parallel num_threads(nt)
+  {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+#else
+    const int t = 0, T = 1;
+#endif
+    const long j0 = ny * t / T, j1 = ny * (t + 1) / T;
+    std::vector<double> ry_b(static_cast<std::size_t>(nx)), vs_b(static_cast<std::size_t>(nx)), Dv_b(static_cast<std::size_t>(nx));
+    if (j0 < j1) yface_row(j0, w.ry.data() + j0 * nx, w.vs.data() + j0 * nx, w.Dv.data() + j0 * nx);
+    for (long j = j0; j < j1; ++j) {
+      // The y-faces above row j: own, or the first row of the next thread (computed again here).
+      const long jn = j + 1;
+      double *ry_n, *vs_n, *Dv_n;
+      if (jn < j1 || jn == ny) {
+        ry_n = w.ry.data() + jn * nx; vs_n = w.vs.data() + jn * nx; Dv_n = w.Dv.data() + jn * nx;
+      } else {
+        ry_n = ry_b.data(); vs_n = vs_b.data(); Dv_n = Dv_b.data();
+      }
+      yface_row(jn, ry_n, vs_n, Dv_n);
+      xface_row(j);
+      assemble_row(j, ry_n, vs_n, Dv_n);
+    }
+  }
+
+  // 4. Solve (fluid/pressure_solver.hpp).
   std::vector<double>& q = w.q;
   const SolveResult sol = solve_five_point_cg(system_, rhs, q, params.solver_tolerance, params.solver_max_iterations);
   s.last_iterations = sol.iterations;
@@ -282,46 +301,98 @@ void Fluid::step(double dt) {
     if (!std::isfinite(v)) throw RunError("the fluid's pressure correction is not finite: the coupled run is unstable");
 
   // 5. Update velocities, pressure, density; mass balance.
-  const double mass0 = total_mass();
-  auto qv = [&](long i, long j) -> double { return (i < 0 || j < 0 || i >= nx || j >= ny) ? 0.0 : q[s.cell(i, j)]; };
-  for (long j = 0; j < ny; ++j)
-    for (long i = 0; i <= nx; ++i) {
-      const double h = (i == 0 || i == nx) ? 0.5 * dx : dx;
-      s.u[s.uface(i, j)] = us[s.uface(i, j)] - Du[s.uface(i, j)] * (qv(i, j) - qv(i - 1, j)) / h;
+  // Per row: the boundary fluxes (left, right) and per column (bottom, top), summed afterwards in
+  // the order of the serial loop; the mass sums per thread.
+  w.flux_x.resize(2 * static_cast<std::size_t>(ny));
+  w.flux_y.resize(2 * static_cast<std::size_t>(nx));
+  w.mass_rows.resize(2 * static_cast<std::size_t>(ny));
+  double* mass_rows = w.mass_rows.data();
+  const double iK = 1.0 / K;
+  const double* Q = q.data();
+  const double* us = w.us.data();
+  const double* Du = w.Du.data();
+  const double* vsf = w.vs.data();
+  const double* Dv = w.Dv.data();
+  double* su = s.u.data();
+  double* sv = s.v.data();
+  double* sp = s.p.data();
+  double* srho = s.rho.data();
+  double* seps_old = s.eps_old.data();
+  const double rho_ref = params.properties.density;
+#pragma omp parallel num_threads(nt)
+  {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+#else
+    const int t = 0, T = 1;
+#endif
+    const long j0 = ny * t / T, j1 = ny * (t + 1) / T;
+    for (long j = j0; j < j1; ++j) {
+      const double* qr = Q + j * nx;
+      for (long i = 0; i <= nx; ++i) {
+        const std::size_t f = static_cast<std::size_t>(j * nu + i);
+        const double ih = (i == 0 || i == nx) ? ihdx : idx;
+        const double qe = i < nx ? qr[i] : 0.0, qw = i > 0 ? qr[i - 1] : 0.0;
+        su[f] = us[f] - Du[f] * (qe - qw) * ih;
+      }
+      const double el = EPS[j * nx], er = EPS[j * nx + nx - 1], rl = RHO[j * nx], rr = RHO[j * nx + nx - 1];
+      w.flux_x[2 * j] = 0.5 * (el + el) * (0.5 * (rl + rl)) * su[j * nu] * dy;
+      w.flux_x[2 * j + 1] = 0.5 * (er + er) * (0.5 * (rr + rr)) * su[j * nu + nx] * dy;
     }
-  for (long j = 0; j <= ny; ++j)
-    for (long i = 0; i < nx; ++i) {
-      const double h = (j == 0 || j == ny) ? 0.5 * dy : dy;
-      s.v[s.vface(i, j)] = vs[s.vface(i, j)] - Dv[s.vface(i, j)] * (qv(i, j) - qv(i, j - 1)) / h;
+    const long jv1 = t == T - 1 ? ny + 1 : j1;
+    for (long j = j0; j < jv1; ++j) {
+      const double ih = (j == 0 || j == ny) ? ihdy : idy;
+      const double* qn = j < ny ? Q + j * nx : nullptr;
+      const double* qs = j > 0 ? Q + (j - 1) * nx : nullptr;
+      for (long i = 0; i < nx; ++i) {
+        const std::size_t f = static_cast<std::size_t>(j * nx + i);
+        const double a = qn ? qn[i] : 0.0, b = qs ? qs[i] : 0.0;
+        sv[f] = vsf[f] - Dv[f] * (a - b) * ih;
+      }
+      if (j == 0 || j == ny) {
+        const long jc = j == 0 ? 0 : ny - 1;
+        double* dst = w.flux_y.data() + (j == 0 ? 0 : nx);
+        for (long i = 0; i < nx; ++i) {
+          const double e = EPS[jc * nx + i], r = RHO[jc * nx + i];
+          dst[i] = 0.5 * (e + e) * (0.5 * (r + r)) * sv[j * nx + i] * dx;
+        }
+      }
     }
+    // (The flux terms read rho of the thread's own edge rows, before the loop below changes it.)
+    // The linearised density of the pressure equation (rho* + q/c^2) keeps the mass balance
+    // exact; the equation of state is then applied, whose difference is second order in q/K.
+    for (long j = j0; j < j1; ++j) {
+      double mlin = 0.0, mold = 0.0;
+      for (long i = 0; i < nx; ++i) {
+        const std::size_t c = static_cast<std::size_t>(j * nx + i);
+        mlin += EPS[c] * (srho[c] + Q[c] * srho[c] * iK);
+        mold += seps_old[c] * srho[c];
+        sp[c] += Q[c];
+        srho[c] = rho_ref * std::exp((p_h[j] + sp[c] - kReferencePressure) * iK);
+        seps_old[c] = EPS[c];
+      }
+      mass_rows[2 * j] = mlin;
+      mass_rows[2 * j + 1] = mold;
+    }
+  }
   // Net inflow through the boundary with the same face densities as the pressure equation.
   double inflow = 0.0;
   for (long j = 0; j < ny; ++j) {
-    inflow += xface_avg(s.eps, 0, j) * xface_avg(s.rho, 0, j) * s.u[s.uface(0, j)] * dy;
-    inflow -= xface_avg(s.eps, nx, j) * xface_avg(s.rho, nx, j) * s.u[s.uface(nx, j)] * dy;
+    inflow += w.flux_x[2 * j];
+    inflow -= w.flux_x[2 * j + 1];
   }
   for (long i = 0; i < nx; ++i) {
-    inflow += yface_avg(s.eps, i, 0) * yface_avg(s.rho, i, 0) * s.v[s.vface(i, 0)] * dx;
-    inflow -= yface_avg(s.eps, i, ny) * yface_avg(s.rho, i, ny) * s.v[s.vface(i, ny)] * dx;
+    inflow += w.flux_y[i];
+    inflow -= w.flux_y[nx + i];
   }
-  // The linearised density of the pressure equation (rho* + q/c^2) keeps the mass balance exact;
-  // the equation of state is then applied, whose difference is second order in q/K.
-  double mass_lin = 0.0;
-  for (std::size_t c = 0; c < nc; ++c) mass_lin += s.eps[c] * (s.rho[c] + q[c] * s.rho[c] / K);
+  double mass_lin = 0.0, mass_old = 0.0;
+  for (long j = 0; j < ny; ++j) {
+    mass_lin += mass_rows[2 * j];
+    mass_old += mass_rows[2 * j + 1];
+  }
   mass_lin *= dx * dy;
-  double mass_old = 0.0;
-  for (std::size_t c = 0; c < nc; ++c) mass_old += s.eps_old[c] * s.rho[c];
   mass_old *= dx * dy;
-  (void)mass0;
   s.last_mass_residual = std::fabs(mass_lin - mass_old - dt * inflow) / std::max(mass_old, 1e-300);
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (long j = 0; j < ny; ++j)
-    for (long i = 0; i < nx; ++i) {
-      const std::size_t c = s.cell(i, j);
-      s.p[c] += q[c];
-      s.rho[c] = params.properties.density * std::exp((p_h[j] + s.p[c] - kReferencePressure) / K);
-    }
-  s.eps_old = s.eps;
   s.time += dt;
   ++s.steps;
 }

@@ -3,10 +3,13 @@
 // (PHYSICS.md section 5, Model A default, Model B option), solved for the excess pressure over the
 // fluid's own compressible hydrostatic profile with the semi-implicit pressure correction of
 // section 5: explicit advection (first-order upwind) and viscosity, pointwise implicit drag, and a
-// symmetric positive-definite pressure-Helmholtz equation (matrix-free Jacobi-PCG) that makes
-// acoustics and drag implicit. Boundaries: static hydraulic pressure on every side (p' = 0) or an
-// imposed excess head on one side (seepage); velocities have zero normal gradient; the box walls
-// are invisible to the fluid. Cell fields are y-major: index j*nx + i.
+// symmetric positive-definite pressure-Helmholtz equation (matrix-free PCG with a Neumann-series
+// preconditioner, fluid/pressure_solver.hpp) that makes acoustics and drag implicit. Boundaries:
+// static hydraulic pressure on every side (p' = 0) or an imposed excess head on one side
+// (seepage); velocities have zero normal gradient; the box walls are invisible to the fluid.
+// Cell fields are y-major: index j*nx + i.
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -29,7 +32,9 @@ struct FluidParams {
   double solver_tolerance = 1e-10;   // relative residual of the pressure equation
   long solver_max_iterations = 2000;
   long threads = 0;                  // OpenMP threads of the fluid loops (0: OpenMP default)
-  long min_cells_per_thread = 10000; // smaller grids use fewer threads
+  // Smaller grids use fewer threads: the paper grid's 33,087 cells run on one (on the shared
+  // 2-core machine a two-thread step measured slower than a one-thread one; docs/fluid.md, "Cost").
+  long min_cells_per_thread = 40000;
   // Seepage: an imposed excess pressure on the bottom boundary (Pa; 0 = static on all sides).
   double bottom_excess_pressure = 0.0;
 };
@@ -67,15 +72,38 @@ class Fluid {
 
   void initialize(const FluidParams& p, double gravity);  // hydrostatic rest
   // Hydrostatic density and pressure at height y (the fluid's own compressible profile).
-  double hydrostatic_density(double y) const;
+  double hydrostatic_density(double y) const { return hydrostatic_density_from_top(hydrostatic_top_density(), y); }
   double hydrostatic_pressure(double y) const;
+  // The density at the top of the domain (the sea surface), and the profile from it: callers that
+  // need rho_h at many heights take the top density once (it costs an exp).
+  double hydrostatic_top_density() const;
+  double hydrostatic_density_from_top(double rho_top, double y) const {
+    // rho = rho_ref exp((p - p_ref)/K) and dp/dz = rho g give 1/rho = 1/rho_top - g z / K.
+    const double z = std::max(0.0, params.y0 + params.height - y);
+    return 1.0 / (1.0 / rho_top - state.gravity * z / params.bulk_modulus);
+  }
   // One step of dt (s): predictor, implicit drag, pressure correction, update.
   void step(double dt);
-  // Interpolated fields at a point.
+  // Interpolated fields at a point (inline: the coupling calls them for every disk).
   void velocity_at(double x, double y, double& ux, double& uy) const;
-  void excess_pressure_gradient_at(double x, double y, double& gx, double& gy) const;
+  void excess_pressure_gradient_at(double x, double y, double& gx, double& gy) const {
+    const long c = cell_index_at(x, y);
+    if (c < 0) { gx = gy = 0.0; return; }
+    excess_pressure_gradient_in_cell(c % state.nx, c / state.nx, gx, gy);
+  }
+  // The same for a point in cell (i, j) of the grid: central differences of the cell pressures
+  // (the boundary value half a cell away at the sides).
+  void excess_pressure_gradient_in_cell(long i, long j, double& gx, double& gy) const;
   double porosity_at(double x, double y) const;
-  long cell_index_at(double x, double y) const;  // -1 outside
+  // -1 outside. Grid coordinates are (x - x0) (1/dx), (y - y0) (1/dy): the coupling forms the
+  // same products for every disk (a multiplication costs a fraction of a division).
+  long cell_index_at(double x, double y) const {
+    const auto& s = state;
+    const long i = static_cast<long>(std::floor((x - s.x0) * (1.0 / s.dx)));
+    const long j = static_cast<long>(std::floor((y - s.y0) * (1.0 / s.dy)));
+    if (i < 0 || j < 0 || i >= s.nx || j >= s.ny) return -1;
+    return j * s.nx + i;
+  }
   double total_mass() const;  // sum eps rho V, kg per metre
   double max_speed() const;
   // Cell-centred velocity (ny, nx, 2) for output.
@@ -85,8 +113,38 @@ class Fluid {
  private:
   FivePointSystem system_;  // the pressure equation's stencil, refilled every step
   struct Work {
-    std::vector<double> rho_h, p_h, drho, ex, rx, bx, vbx, fxx, ey, ry, by, vby, fyy, dry, u0, v0, us, vs, Du, Dv, rhs, q;
+    std::vector<double> rho_h, p_h, rx, ry, us, vs, Du, Dv, rhs, q, flux_x, flux_y, mass_rows;
   } work_;
 };
+
+inline void Fluid::velocity_at(double x, double y, double& ux, double& uy) const {
+  const auto& s = state;
+  // u on x-faces at (x0 + i dx, y0 + (j + 1/2) dy); v on y-faces at (x0 + (i + 1/2) dx, y0 + j dy).
+  auto bilinear = [](const std::vector<double>& f, long ni, long nj, double fi, double fj) {
+    fi = std::clamp(fi, 0.0, static_cast<double>(ni - 1));
+    fj = std::clamp(fj, 0.0, static_cast<double>(nj - 1));
+    const long i0 = std::min(static_cast<long>(fi), ni - 2 < 0 ? 0 : ni - 2), j0 = std::min(static_cast<long>(fj), nj - 2 < 0 ? 0 : nj - 2);
+    const double a = fi - i0, b = fj - j0;
+    const double* row0 = f.data() + j0 * ni + i0;
+    const double* row1 = row0 + ni;
+    return (1 - a) * (1 - b) * row0[0] + a * (1 - b) * row0[1] + (1 - a) * b * row1[0] + a * b * row1[1];
+  };
+  const double fi = (x - s.x0) * (1.0 / s.dx), fj = (y - s.y0) * (1.0 / s.dy);
+  ux = bilinear(s.u, s.nx + 1, s.ny, fi, fj - 0.5);
+  uy = bilinear(s.v, s.nx, s.ny + 1, fi - 0.5, fj);
+}
+
+inline void Fluid::excess_pressure_gradient_in_cell(long i, long j, double& gx, double& gy) const {
+  const auto& s = state;
+  const double* p = s.p.data() + j * s.nx + i;
+  const double pc = p[0];
+  // Neighbour values; outside the grid the boundary value (p' = 0, or the imposed bottom excess).
+  const double pw = i > 0 ? p[-1] : 0.0, pe = i + 1 < s.nx ? p[1] : 0.0;
+  const double ps = j > 0 ? p[-s.nx] : params.bottom_excess_pressure, pn = j + 1 < s.ny ? p[s.nx] : 0.0;
+  const double hxl = i > 0 ? s.dx : 0.5 * s.dx, hxr = i + 1 < s.nx ? s.dx : 0.5 * s.dx;
+  const double hyl = j > 0 ? s.dy : 0.5 * s.dy, hyr = j + 1 < s.ny ? s.dy : 0.5 * s.dy;
+  gx = 0.5 * ((pe - pc) / hxr + (pc - pw) / hxl);
+  gy = 0.5 * ((pn - pc) / hyr + (pc - ps) / hyl);
+}
 
 }  // namespace mhslide

@@ -244,7 +244,8 @@ void DemSystem::rebuild_neighbors() {
     for (uint32_t k = 0; k < n; ++k) new_index[order[k]] = k;
     p.permute(order);
     if (external.fx.size() == n) {  // the coupling's per-disk forces follow their disks
-      for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy}) {
+      for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy, &external.magnus_ratio}) {
+        if (v->size() != n) continue;  // a diagnostic not filled yet
         std::vector<double> t(n);
         for (uint32_t k = 0; k < n; ++k) t[k] = (*v)[order[k]];
         v->swap(t);
@@ -366,7 +367,8 @@ std::size_t DemSystem::remove_particles(const std::vector<uint8_t>& keep) {
     kept.push_back(r);
   }
   if (external.fx.size() == keep.size()) {
-    for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy}) {
+    for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy, &external.magnus_ratio}) {
+      if (v->size() != keep.size()) continue;
       std::size_t w = 0;
       for (std::size_t k = 0; k < keep.size(); ++k)
         if (keep[k]) (*v)[w++] = (*v)[k];

@@ -68,8 +68,11 @@ struct ExternalForces {
   std::vector<double> fx, fy;          // N/m
   std::vector<double> drag_rate;       // 1/s
   std::vector<double> ux, uy;          // m/s
+  // Diagnostics of the coupling per disk, kept in the disks' order: |F_M|/W (seed Fig 10).
+  std::vector<double> magnus_ratio;
   void resize(std::size_t n) {
     fx.assign(n, 0.0); fy.assign(n, 0.0); drag_rate.assign(n, 0.0); ux.assign(n, 0.0); uy.assign(n, 0.0);
+    magnus_ratio.assign(n, 0.0);
   }
 };
 

@@ -63,6 +63,8 @@ FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling*
     f.velocity = fluid->cell_velocity();
     f.porosity = fluid->state.eps;
   }
+  // |F_M|/W of the last fluid step (sys.external keeps it in the disks' order through rebuilds).
+  if (coupling && coupling->params.magnus && sys.external.magnus_ratio.size() == p.size()) f.magnus_ratio = sys.external.magnus_ratio;
   return f;
 }
 
@@ -459,6 +461,7 @@ void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSys
     h5::write_1d(g, "external/drag_rate", x.drag_rate);
     h5::write_1d(g, "external/ux", x.ux);
     h5::write_1d(g, "external/uy", x.uy);
+    if (x.magnus_ratio.size() == x.fx.size()) h5::write_1d(g, "external/magnus_ratio", x.magnus_ratio);
   }
   if (fluid) {
     // Every field of the fluid's state, so the next fluid step sees exactly what it would have.
@@ -518,6 +521,7 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
     x.drag_rate = h5::read_1d<double>(g, "external/drag_rate");
     x.ux = h5::read_1d<double>(g, "external/ux");
     x.uy = h5::read_1d<double>(g, "external/uy");
+    if (h5::exists(g, "external/magnus_ratio")) x.magnus_ratio = h5::read_1d<double>(g, "external/magnus_ratio");
     if (x.fx.size() != sys.particles.size())
       throw InputError(path + ": /checkpoint/external does not match the particles; delete the checkpoint");
   }
