@@ -76,3 +76,8 @@ endif()
 # Benchmarks (bench/): the fluid step's cost on the paper-scale grid.
 add_executable(fluid-bench bench/fluid_bench.cpp)
 target_link_libraries(fluid-bench PRIVATE mhslide)
+# accuracy-bench (bench/accuracy_bench.cpp): error against wall time per resolution (issue 7); its
+# ejection and contact references integrate with SUNDIALS CVODE.
+find_package(SUNDIALS REQUIRED)
+add_executable(accuracy-bench bench/accuracy_bench.cpp)
+target_link_libraries(accuracy-bench PRIVATE mhslide SUNDIALS::cvode SUNDIALS::nvecserial)
