@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
     sys.settings = settings;
     // A checkpoint after every layer but the last: a paper-scale deposit takes hours.
     const std::string checkpoint_path = checkpoint_path_for(ctx.out_path);
-    const std::string fingerprint = ctx.section + "|" + ctx.config_text + "|" + resumable_command(ctx.command_line);
+    const std::string fingerprint = checkpoint_fingerprint(ctx);
     DepositCheckpoint resumed;
     const bool resuming = resume && std::filesystem::exists(checkpoint_path);
     if (resume && !resuming) log_info("deposit: no checkpoint at " + checkpoint_path + "; starting from the first layer");

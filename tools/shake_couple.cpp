@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
     StateFile in = read_state(ctx.in_path, sys, {"deposit", "carve-slope", "consolidate", "shake-couple"});
     std::string input_identity = std::to_string(sys.particles.size()) + "|" + std::to_string(in.header.time) + "|" +
                                  (in.provenance.empty() ? std::string() : in.provenance.back().finished);
-    p.fingerprint = input_identity + "|" + ctx.section + "|" + ctx.config_text + "|" + resumable_command(ctx.command_line);
+    p.fingerprint = input_identity + "|" + checkpoint_fingerprint(ctx);
     std::string source = ctx.in_path;
     if (resuming) {
       sys = DemSystem{};

@@ -190,4 +190,11 @@ std::string resumable_command(const std::string& command) {
   return out;
 }
 
+std::string checkpoint_fingerprint(const ToolContext& ctx) {
+  std::string fp = "[" + ctx.section + "]";
+  if (!ctx.config_text.empty())
+    for (const auto& e : case_section_entries(ctx.config_text, ctx.section, ctx.config_path)) fp += e.key + "=" + e.value + ";";
+  return fp + "|" + resumable_command(ctx.command_line);
+}
+
 }  // namespace mhslide

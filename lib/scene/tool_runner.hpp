@@ -37,6 +37,10 @@ std::string checkpoint_path_for(const std::string& out_path);
 // The command line less the options that may differ between a run and its resumption (--resume,
 // --threads, --checkpoint_minutes, --stop_after_checkpoint): part of a checkpoint's fingerprint.
 std::string resumable_command(const std::string& command_line);
+// What a checkpoint must match to be resumed: the tool's own case-file section (its key = value
+// entries, so edits elsewhere in the file or in comments do not invalidate it) and the resumable
+// command line.
+std::string checkpoint_fingerprint(const ToolContext& ctx);
 
 int run_tool(int argc, char** argv, const ToolSpec& spec,
              const std::function<void(ParameterSet&, ToolContext&)>& declare,
