@@ -3,6 +3,7 @@
 // bonds replace the bonds of zone 1 at mh_saturation, gravity ramp (1000 g), relaxation.
 #include <cstdio>
 
+#include "core/progress.hpp"
 #include "io/state_file.hpp"
 #include "params/common_params.hpp"
 #include "scene/consolidate.hpp"
@@ -56,6 +57,12 @@ int main(int argc, char** argv) {
     p.mh.strength.rate_mode = rate_mode == "literal" ? MhRateMode::literal : MhRateMode::clamped;
     sys.initialize();
     ConsolidateReport rep = run_consolidate(sys, g, p);
+    if (const double overlap = sys.max_overlap_ratio(); overlap > 0.1) {
+      char line[200];
+      std::snprintf(line, sizeof line, "largest overlap %.3g of the smaller radius (above 0.1) at %.4g m/s^2: the contacts are "
+                    "too soft for this gravity; raise normal_stiffness", overlap, p.target_gravity);
+      log_warning(line);
+    }
     std::fprintf(stderr,
                  "consolidate: gravity %.4g m/s^2 reached in %ld steps; crest settlement %.4g m, mean %.4g m; face %.1f deg\n"
                  "  bonds after: contact %zu (ground) + %zu (zone 1), MH %zu (zone 1); broken during the stage: %zu "

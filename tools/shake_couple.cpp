@@ -182,6 +182,13 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  face angle %.1f deg before, %.1f deg after; MH bonds intact %.1f %%; %llu disks removed\n", face_before,
                    face_after, 100 * (rep.history.find("mh_bonds_intact_fraction") ? rep.history.find("mh_bonds_intact_fraction")->back() : 1.0),
                    (unsigned long long)sys.removed_particles);
+    const double overlap = sys.max_overlap_ratio();
+    if (overlap > 0.1) {
+      char line[200];
+      std::snprintf(line, sizeof line, "largest overlap %.3g of the smaller radius (above 0.1): the contacts are too soft "
+                    "for the load; raise normal_stiffness or check the scene", overlap);
+      log_warning(line);
+    }
     StateHeader h{"shake-couple", sys.time, norm(sys.gravity), p.scale_N};
     provenance.push_back(ctx.provenance("ok"));
     write_state(ctx.out_path, sys, h, provenance, [&](hid_t f) {
@@ -199,6 +206,7 @@ int main(int argc, char** argv) {
       h5::write_attribute(g, "energy_residual_max_relative", rep.energy_residual_max_relative);
       h5::write_attribute(g, "fluid_mass_residual_max", rep.loop.mass_residual_max);
       h5::write_attribute(g, "particles_removed", static_cast<int64_t>(sys.removed_particles));
+      h5::write_attribute(g, "max_overlap_ratio", overlap);
       if (have_slope) {
         h5::write_attribute(g, "face_angle_before", face_before);
         h5::write_attribute(g, "face_angle_after", face_after);

@@ -967,4 +967,26 @@ void DemSystem::restore_energy_ledger_state(const std::vector<double>& s) {
   for (std::size_t k = 0; k < w; ++k) wall_dash_[k] = {s[5 + 3 * n + 2 * k], s[6 + 3 * n + 2 * k]};
 }
 
+double DemSystem::max_overlap_ratio() const {
+  const auto& p = particles;
+  const auto& c = contacts;
+  double worst = 0;
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i) {
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e) {
+      const uint32_t j = c.partner[e];
+      const double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i], rs = p.radius[i] + p.radius[j];
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= rs * rs) continue;
+      worst = std::max(worst, (rs - std::sqrt(d2)) / std::min(p.radius[i], p.radius[j]));
+    }
+    for (uint32_t e = c.wall_start[i]; e < c.wall_start[i + 1]; ++e) {
+      const Wall& w = walls[c.wall_id[e]];
+      const Vec2 q = closest_point_on_segment(w.a, w.b, {p.x[i], p.y[i]});
+      const double d = norm(Vec2{q.x - p.x[i], q.y - p.y[i]});
+      if (d < p.radius[i]) worst = std::max(worst, (p.radius[i] - d) / p.radius[i]);
+    }
+  }
+  return worst;
+}
+
 }  // namespace mhslide

@@ -167,6 +167,9 @@ class DemSystem {
   // Contacts read from a file before initialize(): imported once the first lists are built.
   void set_pending_contacts(std::vector<ContactRecord> records);
   std::size_t touching_contacts() const;
+  // Largest overlap over the smaller radius among the touching disk pairs and disk-wall contacts
+  // (a soft contact law or a violent load shows here first: above 0.1 the tools warn).
+  double max_overlap_ratio() const;
   int threads() const;
 
  private:

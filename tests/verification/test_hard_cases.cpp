@@ -481,6 +481,7 @@ struct Column {
   double geo_max = 0;     // largest overlap from the positions over the run (disk-disk and disk-wall), m
   double booked = 0;      // largest max_overlap in the contacts' history at the end, m
   double bottom = 0;      // overlap of the lowest disk with the floor at the end, m
+  double reported_now = 0, geo_now = 0;  // DemSystem::max_overlap_ratio() and the geometry's, / r, at the end
   double reaction = 0;    // floor reaction at the end, N/m
   double weight = 0;      // N/m
   double ke_end = 0;
@@ -527,6 +528,8 @@ Column column(int n, double r, long steps) {
   }
   for (const auto& c : sys.export_contacts()) out.booked = std::max(out.booked, c.history.max_overlap);
   out.bottom = overlap_now(true);
+  out.reported_now = sys.max_overlap_ratio();  // what the tools report (and warn on above 0.1)
+  out.geo_now = overlap_now(false) / r;
   for (const auto& w : sys.walls)
     if (w.name == "floor") out.reaction = -w.reaction.y;
   for (std::size_t i = 0; i < sys.particles.size(); ++i) out.weight += sys.particles.mass[i] * kG1000;
@@ -567,6 +570,7 @@ TEST_CASE("hard case 1000 g softest stiffness: a column of disks with K_n at the
     CHECK(c.reaction == Approx(c.weight).epsilon(1e-3));
     CHECK(c.bottom >= f_kn * (1 - 1e-6));
     CHECK(c.bottom <= c.booked * (1 + 1e-9));
+    CHECK(c.reported_now == Approx(c.geo_now).epsilon(1e-12));  // the tools' overlap report is the geometry's
     if (c.geo_max / r > 0.1) WARN("1000 g softest: largest overlap " << c.geo_max / r << " r is above 10 % of the radius");
   }
 }
