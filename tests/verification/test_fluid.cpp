@@ -35,6 +35,7 @@
 #include "coupling/coupling.hpp"
 #include "coupling/porosity_mapping.hpp"
 #include "fluid/fluid.hpp"
+#include "fluid_test_helpers.hpp"
 #include "integrate/dem_system.hpp"
 #include "io/state_file.hpp"
 #include "scene/coupled_run.hpp"
@@ -51,15 +52,7 @@ constexpr double kMu = 1e-3;
 constexpr double kD50 = 7.6e-3;
 
 FluidParams grid(double x0, double y0, double w, double h, long nx, long ny) {
-  FluidParams p;
-  p.x0 = x0;
-  p.y0 = y0;
-  p.width = w;
-  p.height = h;
-  p.nx = nx;
-  p.ny = ny;
-  p.properties = FluidProperties{kRhoF, kMu};
-  return p;
+  return mhslide::testing::water_grid(x0, y0, w, h, nx, ny);
 }
 
 double sphere_volume(double d) { return kPi * d * d * d / 6.0; }
@@ -115,29 +108,7 @@ double wen_yu_k_isolated(double d, double w, double eps = 1.0) {
   return 0.75 * 0.44 * kRhoF * eps * w * std::pow(eps, -2.65) / d;
 }
 
-// The fluid's loops take the OpenMP default thread count (they have no thread setting of their own);
-// these small grids run one thread, the DEM systems settings.threads = 1. (On a loaded 2-core machine
-// a two-thread fluid step of 100 cells measured 200 times slower than a one-thread one: the parallel
-// regions' start-up and barriers cost far more than the work.) Restored at the end of each test.
-class OneOmpThread {
- public:
-  OneOmpThread() {
-#ifdef _OPENMP
-    saved_ = omp_get_max_threads();
-    omp_set_num_threads(1);
-#endif
-  }
-  ~OneOmpThread() {
-#ifdef _OPENMP
-    omp_set_num_threads(saved_);
-#endif
-  }
-  OneOmpThread(const OneOmpThread&) = delete;
-  OneOmpThread& operator=(const OneOmpThread&) = delete;
-
- private:
-  int saved_ = 1;
-};
+using mhslide::testing::OneOmpThread;
 
 // Contact stiffness low enough that the DEM step can be chosen from the fluid time scales (the
 // single-particle tests have no contacts; the stiffness only enters the critical step).

@@ -30,6 +30,7 @@
 #include "coupling/drag_laws.hpp"
 #include "coupling/porosity_mapping.hpp"
 #include "fluid/fluid.hpp"
+#include "fluid_test_helpers.hpp"
 #include "integrate/dem_system.hpp"
 #include "particles/particle_store.hpp"
 #include "scene/bonding.hpp"
@@ -66,35 +67,10 @@ std::size_t index_of(const DemSystem& s, uint64_t id) {
 
 double ke(const DemSystem& s) { return s.kinetic_energy(); }
 
-// The fluid loops take the OpenMP default thread count: one thread for these tiny grids.
-class OneOmpThread {
- public:
-  OneOmpThread() {
-#ifdef _OPENMP
-    saved_ = omp_get_max_threads();
-    omp_set_num_threads(1);
-#endif
-  }
-  ~OneOmpThread() {
-#ifdef _OPENMP
-    omp_set_num_threads(saved_);
-#endif
-  }
-
- private:
-  int saved_ = 1;
-};
+using mhslide::testing::OneOmpThread;
 
 FluidParams small_grid(double x0, double y0, double w, double h, long nx, long ny) {
-  FluidParams p;
-  p.x0 = x0;
-  p.y0 = y0;
-  p.width = w;
-  p.height = h;
-  p.nx = nx;
-  p.ny = ny;
-  p.properties = FluidProperties{kRhoF, kMu};
-  return p;
+  return mhslide::testing::water_grid(x0, y0, w, h, nx, ny);
 }
 
 // Head-on collision of two d50 disks at v_rel (centre-of-mass frame), dt = factor x critical; the first
