@@ -30,6 +30,11 @@ struct BondState {
   double shear_strength = 0;
   double moment_strength = 0;
   double width = 0;  // B, m
+  // The dashpot coefficients of the bonded contact (seed Eq 5-7 with the bond's stiffnesses), c_n,
+  // c_s (N s/m per metre), c_r (N m s/rad per metre): constant over the bond's life, so computed at
+  // its first step and kept (a cache, not state: never written, recomputed to the same bits after a
+  // restart). dashpot_normal < 0: not yet computed.
+  double dashpot_normal = -1, dashpot_shear = 0, dashpot_rolling = 0;
 };
 
 // Energy stored in the bond's springs (normal, shear and, for an MH bond, rolling), J/m.

@@ -44,11 +44,17 @@ inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKin
   const BreakMode mode = b.kind == kContactBond ? contact_bond_update(b, k.overlap, k.shear_increment)
                                                 : mh_bond_update(b, k.overlap, k.shear_increment, k.rotation_increment);
   if (mode == kNoBreak) {
-    const DashpotCoefficients c = viscous_dashpot_coefficients(
-        {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, b.normal_stiffness, b.shear_stiffness,
-        b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius);
+    if (b.dashpot_normal < 0.0) {  // two square roots and a division per bond, not per step
+      const DashpotCoefficients c = viscous_dashpot_coefficients(
+          {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, b.normal_stiffness, b.shear_stiffness,
+          b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius);
+      b.dashpot_normal = c.normal;
+      b.dashpot_shear = c.shear;
+      b.dashpot_rolling = c.rolling;
+    }
     ContactForces f;
-    const double nv = c.normal * k.overlap_rate, sv = -c.shear * k.shear_rate, mv = -c.rolling * k.rotation_rate;
+    const double nv = b.dashpot_normal * k.overlap_rate, sv = -b.dashpot_shear * k.shear_rate,
+                 mv = -b.dashpot_rolling * k.rotation_rate;
     f.normal = b.normal_force + nv;
     f.shear = b.shear_force + sv;
     f.moment = b.moment + mv;

@@ -20,8 +20,10 @@ inline DashpotCoefficients viscous_dashpot_coefficients(const DashpotParams& p, 
                                                         double normal_stiffness, double shear_stiffness,
                                                         double rolling_width_ratio, double common_radius) {
   DashpotCoefficients c;
-  c.normal = p.normal_damping_ratio * 2.0 * std::sqrt(effective_mass * normal_stiffness);
-  c.shear = p.shear_damping_ratio * 2.0 * std::sqrt(effective_mass * shear_stiffness);
+  // sqrt(m) sqrt(K): one square root per contact when K is a law constant (hoisted by the compiler).
+  const double root_mass = std::sqrt(effective_mass);
+  c.normal = p.normal_damping_ratio * 2.0 * root_mass * std::sqrt(normal_stiffness);
+  c.shear = p.shear_damping_ratio * 2.0 * root_mass * std::sqrt(shear_stiffness);
   const double b = rolling_width_ratio * common_radius;
   c.rolling = b * b * c.normal / 12.0;
   return c;

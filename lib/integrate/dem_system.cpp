@@ -139,7 +139,7 @@ void DemSystem::evaluate_forces_frozen_history() {
   // springs nor break (and log) it, or the restored history would point at a broken bond.
   auto saved_bonds = bonds;
   const std::size_t saved_breaks = breaks.size();
-  compute_forces_dispatch(/*book=*/false);  // the ledger keeps the dashpot forces, books nothing
+  compute_forces_dispatch(/*book=*/false, /*measure=*/true);  // the ledger keeps the dashpot forces, books nothing
   contacts.history.swap(saved);
   contacts.wall_history.swap(saved_w);
   bonds.swap(saved_bonds);
@@ -324,10 +324,32 @@ void DemSystem::rebuild_neighbors() {
 
   // 5. Carry the history over.
   import_contacts(old);
+  compact_bonds();
   c.reference_x = p.x;
   c.reference_y = p.y;
   max_disp2_ = 0;
   c.builds++;
+}
+
+// The bond store in the order the force loop visits the contacts, without the broken bonds: the
+// loop then reads it as a stream (on the paper slope the scattered reads cost a quarter of the
+// force loop). A bond no contact refers to any more (its record dropped) goes too.
+void DemSystem::compact_bonds() {
+  if (bonds.empty()) return;
+  std::vector<BondState> ordered;
+  ordered.reserve(bonds.size());
+  auto take = [&](std::vector<ContactHistory>& hist) {
+    for (auto& h : hist) {
+      if (h.bond < 0) continue;
+      const BondState& b = bonds[static_cast<std::size_t>(h.bond)];
+      if (b.kind == kUnbonded) { h.bond = -1; continue; }
+      h.bond = static_cast<int32_t>(ordered.size());
+      ordered.push_back(b);
+    }
+  };
+  take(contacts.history);
+  take(contacts.wall_history);
+  bonds.swap(ordered);
 }
 
 std::size_t DemSystem::touching_contacts() const { return touching_; }
@@ -383,7 +405,7 @@ std::size_t DemSystem::remove_particles(const std::vector<uint8_t>& keep) {
 }
 
 template <bool kLedger, class Law>
-void DemSystem::compute_forces(const Law& law, bool book) {
+void DemSystem::compute_forces(const Law& law, bool book, bool measure) {
   auto& p = particles;
   auto& c = contacts;
   const uint32_t n = static_cast<uint32_t>(p.size());
@@ -427,10 +449,26 @@ void DemSystem::compute_forces(const Law& law, bool book) {
 
 #pragma omp parallel num_threads(nthreads) reduction(+ : force_sum, touching, sxx, sxy, syx, syy)
   {
+    // A private copy: nothing the loop writes can alias the law's constants, so the compiler keeps
+    // their derived values (square roots of the stiffnesses) out of the contact loop.
+    const Law law_local = law;
     const int tid = omp_thread_id();
     const int nt = omp_threads_now();
-    const uint32_t i0 = static_cast<uint32_t>((static_cast<uint64_t>(n) * tid) / nt);
-    const uint32_t i1 = static_cast<uint32_t>((static_cast<uint64_t>(n) * (tid + 1)) / nt);
+    // Each thread takes a run of disks with an equal share of the neighbour pairs (the work), not
+    // of the disks: on a slope the dense, bonded ground has more pairs per disk than the surface.
+    auto split = [&](int t) -> uint32_t {
+      if (t <= 0) return 0;
+      if (t >= nt) return n;
+      const uint64_t target = (static_cast<uint64_t>(start[n]) + n) * t / nt;  // pairs + one per disk
+      uint32_t lo = 0, hi = n;
+      while (lo < hi) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        if (static_cast<uint64_t>(start[mid]) + mid < target) lo = mid + 1;
+        else hi = mid;
+      }
+      return lo;
+    };
+    const uint32_t i0 = split(tid), i1 = split(tid + 1);
     auto& ghosts = ghosts_[tid];
     ghosts.clear();
     auto& wreact = wall_reaction_thread_[tid];
@@ -461,7 +499,7 @@ void DemSystem::compute_forces(const Law& law, bool book) {
         ContactHistory& h = hist[e];
         if (d2 >= rsum * rsum && h.bond < 0) {  // a bond holds its disks also across a gap
           if (history_is_active(h)) {
-            if constexpr (kLedger) law.release(h, 2.0 * ri * rj / rsum, e_friction, e_rolling);
+            if constexpr (kLedger) law_local.release(h, 2.0 * ri * rj / rsum, e_friction, e_rolling);
             h = ContactHistory{};
           }
           continue;
@@ -479,9 +517,10 @@ void DemSystem::compute_forces(const Law& law, bool book) {
         k.shear_rate = (pvx * tx + pvy * ty) - (romi * ri + rom[j] * rj);
         k.rotation_rate = romi - rom[j];
         const double mj = M[j];
-        k.effective_mass = mi * mj / (mi + mj);
-        k.common_radius = 2.0 * ri * rj / rsum;
-        const ContactForces f = law(k, h);
+        const double inv_sums = 1.0 / ((mi + mj) * rsum);  // one division for both
+        k.effective_mass = mi * mj * rsum * inv_sums;
+        k.common_radius = 2.0 * ri * rj * (mi + mj) * inv_sums;
+        const ContactForces f = law_local(k, h);
         if (f.broken) breaks.push_back({time, xi + ri * nx, yi + ri * ny, f.broken, f.broken_kind, i, j});
         const double Fx = f.normal * nx + f.shear * tx, Fy = f.normal * ny + f.shear * ty;
         const double tqj = -rj * f.shear - f.moment;
@@ -500,7 +539,7 @@ void DemSystem::compute_forces(const Law& law, bool book) {
           else dghosts->push_back({j, Vx, Vy, vtqj});
         }
         if (stress) { sxx += dx * Fx; sxy += dx * Fy; syx += dy * Fx; syy += dy * Fy; }
-        force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
+        if (measure) force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
       }
       // Disk-wall contacts: the wall plays j, with the disk's mass and R_bar = r_i.
@@ -512,7 +551,7 @@ void DemSystem::compute_forces(const Law& law, bool book) {
         const double dx = q.x - xi, dy = q.y - yi, d2 = dx * dx + dy * dy;
         if (d2 >= ri * ri || d2 == 0.0) {
           if (history_is_active(h)) {
-            if constexpr (kLedger) law.release(h, ri, e_friction, e_rolling);
+            if constexpr (kLedger) law_local.release(h, ri, e_friction, e_rolling);
             h = ContactHistory{};
           }
           continue;
@@ -530,7 +569,7 @@ void DemSystem::compute_forces(const Law& law, bool book) {
         k.rotation_rate = romi;
         k.effective_mass = mi;
         k.common_radius = ri;
-        ContactForces f = law(k, h);
+        ContactForces f = law_local(k, h);
         if (wall.frictionless) {  // normal force only
           f.shear = f.moment = 0.0;
           h.shear_force = h.rolling_moment = 0.0;
@@ -551,7 +590,7 @@ void DemSystem::compute_forces(const Law& law, bool book) {
           (*wdash)[w].x += Vx; (*wdash)[w].y += Vy;
         }
         if (stress) { sxx += dx * Fx; sxy += dx * Fy; syx += dy * Fx; syy += dy * Fy; }
-        force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
+        if (measure) force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
       }
       FX[i] += fxi; FY[i] += fyi; TQ[i] += tqi;
@@ -591,7 +630,7 @@ void DemSystem::compute_forces(const Law& law, bool book) {
   } else {
     dash_valid_ = false;
   }
-  contact_force_sum_ = force_sum;
+  if (measure) contact_force_sum_ = force_sum;
   touching_ = touching;
   if (stress) {
     contact_stress_sum[0] = sxx; contact_stress_sum[1] = sxy; contact_stress_sum[2] = syx; contact_stress_sum[3] = syy;
@@ -604,15 +643,15 @@ void DemSystem::compute_forces(const Law& law, bool book) {
     }
 }
 
-void DemSystem::compute_forces_dispatch(bool book) {
+void DemSystem::compute_forces_dispatch(bool book, bool measure) {
   if (energy.enabled) {
-    if (settings.law == ContactLaw::linear_peer) compute_forces<true>(PeerLaw<true>{settings.peer}, book);
-    else if (bonds.empty()) compute_forces<true>(JiangLaw<true>{settings.jiang}, book);
-    else compute_forces<true>(JiangBondedLaw<true>{settings.jiang, bonds.data()}, book);
+    if (settings.law == ContactLaw::linear_peer) compute_forces<true>(PeerLaw<true>{settings.peer}, book, measure);
+    else if (bonds.empty()) compute_forces<true>(JiangLaw<true>{settings.jiang}, book, measure);
+    else compute_forces<true>(JiangBondedLaw<true>{settings.jiang, bonds.data()}, book, measure);
   } else {
-    if (settings.law == ContactLaw::linear_peer) compute_forces<false>(PeerLaw<false>{settings.peer}, book);
-    else if (bonds.empty()) compute_forces<false>(JiangLaw<false>{settings.jiang}, book);
-    else compute_forces<false>(JiangBondedLaw<false>{settings.jiang, bonds.data()}, book);
+    if (settings.law == ContactLaw::linear_peer) compute_forces<false>(PeerLaw<false>{settings.peer}, book, measure);
+    else if (bonds.empty()) compute_forces<false>(JiangLaw<false>{settings.jiang}, book, measure);
+    else compute_forces<false>(JiangBondedLaw<false>{settings.jiang, bonds.data()}, book, measure);
   }
 }
 
@@ -869,8 +908,8 @@ StepMeasures DemSystem::advance(uint64_t nsteps, bool measure_last) {
       remove_escaped();
       rebuild_neighbors();
     }
-    compute_forces_dispatch();
     const bool last = measure_last && s + 1 == nsteps;
+    compute_forces_dispatch(/*book=*/true, /*measure=*/last);
     if (ledger) {
       book_wall_work_half();  // with the reactions after the step
       second_half_kick<true>(last, last ? &m : nullptr);

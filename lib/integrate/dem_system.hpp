@@ -174,15 +174,18 @@ class DemSystem {
 
  private:
   // kLedger: also the dashpot forces per disk and wall and the laws' energy terms, added to the
-  // ledger when book is set (not for a frozen evaluation).
+  // ledger when book is set (not for a frozen evaluation). measure: also the sum of the contact
+  // force magnitudes (StepMeasures::mean_contact_force; a square root per contact, so only on the
+  // steps that report it).
   template <bool kLedger, class Law>
-  void compute_forces(const Law& law, bool book);
+  void compute_forces(const Law& law, bool book, bool measure);
   template <bool kLedger>
   void first_half_kick_and_drift();
   template <bool kLedger>
   void second_half_kick(bool measure, StepMeasures* out);
-  void compute_forces_dispatch(bool book = true);
+  void compute_forces_dispatch(bool book, bool measure);
   void book_wall_work_half();
+  void compact_bonds();
   bool needs_rebuild() const;
   void remove_escaped();
 

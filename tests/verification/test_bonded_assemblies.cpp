@@ -564,9 +564,9 @@ TEST_CASE("cascade: peeling a bonded strip, breaks one after another, stable and
   // a contact bond has no moment, so once it alone holds the strip, the strip turns about it
   // under the driver (x free) and loads it no more (zero gravity).
   CHECK(sys.intact_bonds(kContactBond) == 1);
-  // Every break is in the log, once: the broken bonds are exactly the logged pairs.
-  std::size_t broken = 0;
-  for (const auto& b : sys.bonds) broken += b.kind == kUnbonded;
+  // Every break is in the log, once: the broken bonds are exactly the logged pairs (the store
+  // drops broken bonds at neighbour rebuilds, so count from the installed ones).
+  const std::size_t broken = 2 * kN - 1 - sys.intact_bonds(kContactBond) - sys.intact_bonds(kMhBond);
   CHECK(sys.breaks.size() == broken);
   std::set<std::pair<uint64_t, uint64_t>> pairs;
   int vertical_breaks = 0;
