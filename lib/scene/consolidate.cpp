@@ -1,12 +1,12 @@
 #include "scene/consolidate.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <unordered_map>
 
 #include "core/constants.hpp"
+#include "core/checkpoint_clock.hpp"
 #include "core/error.hpp"
 #include "core/progress.hpp"
 #include "io/hdf5.hpp"
@@ -117,14 +117,9 @@ ConsolidateReport run_consolidate(DemSystem& sys, const SlopeGeometry& g, const 
   };
   // Checkpoints at /history rows: by wall time, or when the stage's step count passes a multiple
   // of checkpoint_every_steps (the same rows in a resumed run as in an uninterrupted one).
-  auto last_checkpoint = std::chrono::steady_clock::now();
+  CheckpointClock checkpoint_clock(p.checkpoint_minutes, p.checkpoint_every_steps);
   auto maybe_checkpoint = [&](ConsolidateCheckpoint::Phase phase, uint64_t steps_done, uint64_t stage_steps, uint64_t n) {
-    if (!on_checkpoint) return;
-    const double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count() / 60.0;
-    const bool by_time = p.checkpoint_minutes > 0 && minutes >= p.checkpoint_minutes;
-    const uint64_t every = static_cast<uint64_t>(std::max<long>(p.checkpoint_every_steps, 0));
-    const bool by_steps = every > 0 && stage_steps / every != (stage_steps - n) / every;
-    if (!by_time && !by_steps) return;
+    if (!on_checkpoint || !checkpoint_clock.due(stage_steps, n)) return;
     ConsolidateCheckpoint c;
     c.phase = phase;
     c.steps_done = steps_done;
@@ -135,7 +130,7 @@ ConsolidateReport run_consolidate(DemSystem& sys, const SlopeGeometry& g, const 
     c.y0 = y0;
     c.report = rep;
     on_checkpoint(c);
-    last_checkpoint = std::chrono::steady_clock::now();
+    checkpoint_clock.written();
   };
   const bool resume_relax = resume && resume->phase == ConsolidateCheckpoint::relax;
   // Gravity ramp, linear in time.

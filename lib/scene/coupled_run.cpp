@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "contact/bond_state.hpp"
+#include "core/checkpoint_clock.hpp"
 #include "core/error.hpp"
 #include "core/progress.hpp"
 #include "io/hdf5.hpp"
@@ -160,7 +161,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
   const double t_run0 = sys.time - static_cast<double>(L.steps_done) * dt;
   Progress prog("shake-couple", proto_total);
   double fluid_seconds = 0.0;
-  auto last_checkpoint = std::chrono::steady_clock::now();
+  CheckpointClock checkpoint_clock(p.checkpoint_minutes, p.checkpoint_every_steps);
   auto index_of = [&](uint64_t id) -> std::size_t {
     for (std::size_t i = 0; i < sys.particles.size(); ++i)
       if (sys.particles.id[i] == id) return i;
@@ -282,15 +283,12 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
     }
     // Checkpoint at a fluid-step boundary, where the loop's state is smallest.
     if (write_checkpoint && L.steps_done < L.steps_total && (!fluid || L.steps_since_fluid == 0)) {
-      const double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint).count() / 60.0;
-      const bool by_time = p.checkpoint_minutes > 0 && minutes >= p.checkpoint_minutes;
-      const bool by_steps = p.checkpoint_every_steps > 0 && L.steps_done % static_cast<uint64_t>(p.checkpoint_every_steps) == 0;
       const bool stop_here = p.stop_at > 0 && (sys.time - t_run0) * N >= p.stop_at - 0.5 * dt * N;
-      if (by_time || by_steps || stop_here) {
+      if (checkpoint_clock.due(L.steps_done) || stop_here) {
         rep.steps = static_cast<long>(L.steps_done);
         rep.fluid_steps = static_cast<long>(L.fluid_steps);
         write_checkpoint(rep);
-        last_checkpoint = std::chrono::steady_clock::now();
+        checkpoint_clock.written();
         if (p.stop_after_checkpoint || stop_here) throw StopRequested{};
       }
     }

@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <cstdlib>
 #include <map>
 #include <string>
@@ -123,35 +124,56 @@ void soft_contacts(DemSystem& sys) {
 
 }  // namespace
 
+// ---------------------------------------------------------------------------------------------
+namespace {
+// The hydrostatic-rest scene of both fluid models: a packed block of 112 fixed disks (0.11 x
+// 0.055 m) under the fluid at 1000 g on 25 mm cells (3.3 d50), 1000 fluid steps of 1e-5 s (0.01 s
+// model) from rest; the disks are not moved. Returns the largest fluid speed, |excess p| and
+// mass residual seen, with the scene for the model's own checks.
+struct FixedBlockAtRest {
+  DemSystem sys;
+  Fluid fluid;
+  Coupling cpl;
+  double g = 1000.0 * kStandardGravity;
+  double max_speed = 0, max_p = 0, max_res = 0;
+};
+std::unique_ptr<FixedBlockAtRest> fixed_block_at_rest(FluidModel model) {
+  auto r = std::make_unique<FixedBlockAtRest>();
+  auto& sys = r->sys;
+  sys.gravity = {0.0, -r->g};
+  add_hex_block(sys.particles, 0.03, 0.02, 14, 8, kD50, 2600.0);
+  sys.particles.update_derived();
+  FluidParams fp = grid(0.0, 0.0, 0.2, 0.2, 8, 8);
+  fp.model = model;
+  r->fluid.initialize(fp, r->g);
+  r->cpl.fluid_forces_on_particles(sys, r->fluid);
+  r->cpl.map_particles_to_fluid(sys, r->fluid);
+  r->fluid.state.eps_old = r->fluid.state.eps;  // start from rest
+  REQUIRE(r->cpl.report.min_porosity < 0.5);  // a packed block: the porosity field is far from uniform
+  REQUIRE(r->cpl.report.max_porosity == 1.0);
+  for (int n = 0; n < 1000; ++n) {
+    r->cpl.map_particles_to_fluid(sys, r->fluid);
+    r->fluid.step(1e-5);
+    r->cpl.fluid_forces_on_particles(sys, r->fluid);
+    r->max_speed = std::max(r->max_speed, r->fluid.max_speed());
+    r->max_p = std::max(r->max_p, max_abs(r->fluid.state.p));
+    r->max_res = std::max(r->max_res, r->fluid.state.last_mass_residual);
+  }
+  return r;
+}
+}  // namespace
+
 // =============================================================================================
 TEST_CASE("hydrostatic rest (a): a fixed packed block under the fluid at 1000 g stays at rest", "[verification]") {
   const OneOmpThread one_thread;
   // PHYSICS.md 5 step 0: the fluid is solved for the excess pressure over its own compressible
   // hydrostatic profile, so a fluid at rest around fixed disks must stay exactly at rest whatever
   // the porosity field (a wrong eps grad p or a density/profile mismatch would drive a flow).
-  const double g = 1000.0 * kStandardGravity;
-  DemSystem sys;
-  sys.gravity = {0.0, -g};
-  add_hex_block(sys.particles, 0.03, 0.02, 14, 8, kD50, 2600.0);  // 112 disks, 0.11 x 0.055 m
-  sys.particles.update_derived();
-  Fluid fluid;
-  fluid.initialize(grid(0.0, 0.0, 0.2, 0.2, 8, 8), g);  // 25 mm cells (3.3 d50)
-  Coupling cpl;
-  cpl.fluid_forces_on_particles(sys, fluid);
-  cpl.map_particles_to_fluid(sys, fluid);
-  fluid.state.eps_old = fluid.state.eps;  // start from rest
-  REQUIRE(cpl.report.min_porosity < 0.5);  // a packed block: the porosity field is far from uniform
-  REQUIRE(cpl.report.max_porosity == 1.0);
-  const double dt_f = 1e-5;
-  double max_speed = 0, max_p = 0, max_res = 0;
-  for (int n = 0; n < 1000; ++n) {  // 0.01 s of model time; the disks are not moved
-    cpl.map_particles_to_fluid(sys, fluid);
-    fluid.step(dt_f);
-    cpl.fluid_forces_on_particles(sys, fluid);
-    max_speed = std::max(max_speed, fluid.max_speed());
-    max_p = std::max(max_p, max_abs(fluid.state.p));
-    max_res = std::max(max_res, fluid.state.last_mass_residual);
-  }
+  const auto run = fixed_block_at_rest(FluidModel::A);
+  const double g = run->g, max_speed = run->max_speed, max_p = run->max_p, max_res = run->max_res;
+  const DemSystem& sys = run->sys;
+  const Fluid& fluid = run->fluid;
+  const Coupling& cpl = run->cpl;
   WARN("hydrostatic rest (a), fixed disks, 1000 g, 0.01 s: max fluid speed " << max_speed << " m/s, max |excess p| "
        << max_p << " Pa, max mass residual " << max_res << ", porosity " << cpl.report.min_porosity << ".."
        << cpl.report.max_porosity);
@@ -1130,31 +1152,11 @@ TEST_CASE("Model B hydrostatic rest: a fixed packed block under the fluid at 100
   // balance the water would be pushed up through the block by (1 - eps) rho_h g, 6e6 N/m^3 at 1000 g.
   // The disks get the Archimedes force V_disk rho_h(y) g (exact) and nothing from p', and the drag
   // rate k_A/(eps rho_p) (the Model A coefficient of the cell's porosity over eps).
-  const double g = 1000.0 * kStandardGravity;
-  DemSystem sys;
-  sys.gravity = {0.0, -g};
-  add_hex_block(sys.particles, 0.03, 0.02, 14, 8, kD50, 2600.0);  // 112 disks, 0.11 x 0.055 m
-  sys.particles.update_derived();
-  FluidParams fp = grid(0.0, 0.0, 0.2, 0.2, 8, 8);
-  fp.model = FluidModel::B;
-  Fluid fluid;
-  fluid.initialize(fp, g);
-  Coupling cpl;
-  cpl.fluid_forces_on_particles(sys, fluid);
-  cpl.map_particles_to_fluid(sys, fluid);
-  fluid.state.eps_old = fluid.state.eps;
-  REQUIRE(cpl.report.min_porosity < 0.5);
-  REQUIRE(cpl.report.max_porosity == 1.0);
-  const double dt_f = 1e-5;
-  double max_speed = 0, max_p = 0, max_res = 0;
-  for (int n = 0; n < 1000; ++n) {  // 0.01 s of model time; the disks are not moved
-    cpl.map_particles_to_fluid(sys, fluid);
-    fluid.step(dt_f);
-    cpl.fluid_forces_on_particles(sys, fluid);
-    max_speed = std::max(max_speed, fluid.max_speed());
-    max_p = std::max(max_p, max_abs(fluid.state.p));
-    max_res = std::max(max_res, fluid.state.last_mass_residual);
-  }
+  const auto run = fixed_block_at_rest(FluidModel::B);
+  const double g = run->g, max_speed = run->max_speed, max_p = run->max_p, max_res = run->max_res;
+  const DemSystem& sys = run->sys;
+  const Fluid& fluid = run->fluid;
+  const Coupling& cpl = run->cpl;
   double worst_buoy = 0, worst_rate = 0;
   for (std::size_t i = 0; i < sys.particles.size(); ++i) {
     const double r = sys.particles.radius[i], rho_p = sys.particles.density[i];
