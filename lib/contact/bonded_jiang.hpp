@@ -33,37 +33,22 @@ inline void hand_over_broken_bond(const UnbondedJiangParams& p, const BondState&
   h.rolling_moment = b.kind == kMhBond ? std::copysign(std::min(std::fabs(b.moment), cap), b.moment) : 0.0;
 }
 
-// kLedger = true also fills the energy terms of ContactForces (an intact bond's springs are elastic:
-// only its dashpots dissipate; a break books breakage); the forces are the same bits either way.
-template <bool kLedger = false>
-inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h,
-                                  BondState* bonds) {
-  if (h.bond < 0) return unbonded_jiang<kLedger>(p, k, h);
-  BondState& b = bonds[h.bond];
-  [[maybe_unused]] const BondState before = kLedger ? b : BondState{};
-  const BreakMode mode = b.kind == kContactBond ? contact_bond_update(b, k.overlap, k.shear_increment)
-                                                : mh_bond_update(b, k.overlap, k.shear_increment, k.rotation_increment);
-  if (mode == kNoBreak) {
-    if (b.dashpot_normal < 0.0) {  // two square roots and a division per bond, not per step
-      const DashpotCoefficients c = viscous_dashpot_coefficients(
-          {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, b.normal_stiffness, b.shear_stiffness,
-          b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius);
-      b.dashpot_normal = c.normal;
-      b.dashpot_shear = c.shear;
-      b.dashpot_rolling = c.rolling;
-    }
-    ContactForces f;
-    const double nv = b.dashpot_normal * k.overlap_rate, sv = -b.dashpot_shear * k.shear_rate,
-                 mv = -b.dashpot_rolling * k.rotation_rate;
-    f.normal = b.normal_force + nv;
-    f.shear = b.shear_force + sv;
-    f.moment = b.moment + mv;
-    f.normal_viscous = nv;
-    f.shear_viscous = sv;
-    f.moment_viscous = mv;
-    f.dissipated_power = nv * k.overlap_rate - sv * k.shear_rate - mv * k.rotation_rate;
-    return f;
-  }
+// The dashpot coefficients of an intact bond (seed Eq 5-7 with the bond's springs), kept in the
+// bond after its first step. Out of line: once per bond.
+[[gnu::noinline]] inline void cache_bond_dashpots(const UnbondedJiangParams& p, const ContactKinematics& k, BondState& b) {
+  const DashpotCoefficients c = viscous_dashpot_coefficients(
+      {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, b.normal_stiffness, b.shear_stiffness,
+      b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius);
+  b.dashpot_normal = c.normal;
+  b.dashpot_shear = c.shear;
+  b.dashpot_rolling = c.rolling;
+}
+
+// The step a bond breaks: its forces go to the unbonded history (section 2.5) and the contact
+// continues as the unbonded law. Out of line: once per bond. before: the bond at the step's start.
+template <bool kLedger>
+[[gnu::noinline]] ContactForces break_bond(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h,
+                                           BondState& b, const BondState& before, BreakMode mode) {
   // The overlap increment of this step, exact from the bond's normal spring.
   [[maybe_unused]] const double d_overlap =
       kLedger && b.normal_stiffness > 0.0 ? (b.normal_force - before.normal_force) / b.normal_stiffness : 0.0;
@@ -90,6 +75,39 @@ inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKin
   }
   f.broken = mode;
   f.broken_kind = kind;
+  return f;
+}
+
+// kLedger = true also fills the energy terms of ContactForces (an intact bond's springs are elastic:
+// only its dashpots dissipate; a break books breakage); the forces are the same bits either way.
+// The intact bond's step is the hot path (inlined into the force loop); the rest is out of line.
+template <bool kLedger = false>
+[[gnu::always_inline]] inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k,
+                                                         ContactHistory& h, BondState* bonds) {
+  if (h.bond < 0) return unbonded_jiang<kLedger>(p, k, h);
+  BondState& b = bonds[h.bond];
+  // The bond at the step's start (the break's energy needs it; only the springs' forces change).
+  const double normal0 = b.normal_force, shear0 = b.shear_force, moment0 = b.moment;
+  const BreakMode mode = b.kind == kContactBond ? contact_bond_update(b, k.overlap, k.shear_increment)
+                                                : mh_bond_update(b, k.overlap, k.shear_increment, k.rotation_increment);
+  if (mode != kNoBreak) [[unlikely]] {
+    BondState before = b;
+    before.normal_force = normal0;
+    before.shear_force = shear0;
+    before.moment = moment0;
+    return break_bond<kLedger>(p, k, h, b, before, mode);
+  }
+  if (b.dashpot_normal < 0.0) [[unlikely]] cache_bond_dashpots(p, k, b);
+  ContactForces f;
+  const double nv = b.dashpot_normal * k.overlap_rate, sv = -b.dashpot_shear * k.shear_rate,
+               mv = -b.dashpot_rolling * k.rotation_rate;
+  f.normal = b.normal_force + nv;
+  f.shear = b.shear_force + sv;
+  f.moment = b.moment + mv;
+  f.normal_viscous = nv;
+  f.shear_viscous = sv;
+  f.moment_viscous = mv;
+  f.dissipated_power = nv * k.overlap_rate - sv * k.shear_rate - mv * k.rotation_rate;
   return f;
 }
 

@@ -89,6 +89,36 @@ double monitored_acceleration(const DemSystem& sys, int32_t tag) {
 
 uint64_t count_bonds(const DemSystem& sys, int32_t kind) { return sys.intact_bonds(kind); }
 
+// Intact bonds by kind at every /history row without scanning the bond store each time (on the
+// paper slope a scan costs most of a step, and the rows come every 6 steps while shaking): an exact
+// count at the start and whenever disks were removed (their bonds go unlogged), less the breaks
+// logged since (every break is logged). Nothing installs bonds during shake-couple.
+class IntactBondCounter {
+ public:
+  explicit IntactBondCounter(const DemSystem& sys) { recount(sys); }
+  void update(const DemSystem& sys) {
+    if (sys.removed_particles != removed_seen_ || sys.breaks.size() < breaks_seen_) return recount(sys);
+    for (std::size_t k = breaks_seen_; k < sys.breaks.size(); ++k) {
+      if (sys.breaks[k].kind == kMhBond) --mh_;
+      else if (sys.breaks[k].kind == kContactBond) --contact_;
+    }
+    breaks_seen_ = sys.breaks.size();
+  }
+  uint64_t mh() const { return mh_; }
+  uint64_t contact() const { return contact_; }
+
+ private:
+  void recount(const DemSystem& sys) {
+    mh_ = count_bonds(sys, kMhBond);
+    contact_ = count_bonds(sys, kContactBond);
+    breaks_seen_ = sys.breaks.size();
+    removed_seen_ = sys.removed_particles;
+  }
+  uint64_t mh_ = 0, contact_ = 0;
+  std::size_t breaks_seen_ = 0;
+  uint64_t removed_seen_ = 0;
+};
+
 }  // namespace
 
 CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, const CoupledRunParams& p,
@@ -162,11 +192,17 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
   Progress prog("shake-couple", proto_total);
   double fluid_seconds = 0.0;
   CheckpointClock checkpoint_clock(p.checkpoint_minutes, p.checkpoint_every_steps);
-  auto index_of = [&](uint64_t id) -> std::size_t {
-    for (std::size_t i = 0; i < sys.particles.size(); ++i)
-      if (sys.particles.id[i] == id) return i;
-    return sys.particles.size();
+  // A monitored disk's index: where it was last time unless a rebuild has re-sorted the disks.
+  std::vector<std::size_t> monitor_index(L.monitor_ids.size(), 0);
+  auto index_of = [&](std::size_t k) -> std::size_t {
+    const uint64_t id = L.monitor_ids[k];
+    const std::size_t n = sys.particles.size();
+    if (monitor_index[k] < n && sys.particles.id[monitor_index[k]] == id) return monitor_index[k];
+    for (std::size_t i = 0; i < n; ++i)
+      if (sys.particles.id[i] == id) return monitor_index[k] = i;
+    return n;
   };
+  IntactBondCounter intact_bonds(sys);
   double max_term = 0;
   while (L.steps_done < L.steps_total) {
     if (motion.enabled()) {
@@ -216,7 +252,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       for (std::size_t k = 0; k < 2; ++k) {
         double dx = std::nan(""), dy = std::nan("");
         if (k < L.monitor_ids.size()) {
-          const std::size_t i = index_of(L.monitor_ids[k]);
+          const std::size_t i = index_of(k);
           if (i < sys.particles.size()) {
             dx = sys.particles.x[i] - L.monitor_origin[2 * k];
             dy = sys.particles.y[i] - L.monitor_origin[2 * k + 1];
@@ -225,10 +261,11 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
         H.column(dx_names[k]).push_back(dx);
         H.column(dy_names[k]).push_back(dy);
       }
-      const uint64_t mh = count_bonds(sys, kMhBond);
+      intact_bonds.update(sys);
+      const uint64_t mh = intact_bonds.mh();
       H.column("mh_bonds_intact_fraction").push_back(L.mh_at_start ? static_cast<double>(mh) / L.mh_at_start : 1.0);
       H.column("mh_bonds_intact").push_back(static_cast<double>(mh));
-      H.column("contact_bonds_intact").push_back(static_cast<double>(count_bonds(sys, kContactBond)));
+      H.column("contact_bonds_intact").push_back(static_cast<double>(intact_bonds.contact()));
       if (fluid) {
         const auto [mn, mx] = std::minmax_element(fluid->state.p.begin(), fluid->state.p.end());
         H.column("excess_pressure_min").push_back(*mn);
