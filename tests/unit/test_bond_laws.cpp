@@ -7,8 +7,10 @@
 // PHYSICS.md, not from the code), so most tolerances are round-off or a hand value's rounding.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <vector>
 
 #include "contact/bond_state.hpp"
@@ -561,4 +563,64 @@ TEST_CASE("evaluate_forces_frozen_history leaves the bonds and the break log as 
   REQUIRE(sys.breaks.size() == 1);
   CHECK(sys.breaks[0].mode == kBreakTension);
   CHECK(sys.bonds[0].kind == kUnbonded);
+}
+
+// ---- The bond store's order ------------------------------------------------------------------------
+TEST_CASE("a neighbour rebuild puts the bond store in contact order and drops the broken bonds", "[unit]") {
+  // The force loop reads the store as a stream only if it is in the order the loop visits the
+  // contacts; rebuilds re-sort the disks, so each rebuild re-orders the store. A row of 8 touching
+  // d50 disks, contact bonds on the 7 pairs, the store scrambled (reversed) by hand and one bond
+  // marked broken (as remove_particles does): after a rebuild the store holds the 6 others, in
+  // contact order, each still on its own pair (tagged through its width), and the forces are those
+  // of before. (The disks overlap by 1e-4 of their diameter: every pair is a contact.)
+  DemSystem sys;
+  sys.settings.threads = 1;
+  sys.gravity = {0.0, 0.0};
+  const double r = 3.8e-3;
+  for (int k = 0; k < 8; ++k) sys.particles.add(10 + k, 2.0 * r * k * (1.0 - 1e-4), 0.0, r, 2600.0);
+  sys.initialize();
+  REQUIRE(install_contact_bonds(sys, ContactBondParams{}, [](uint32_t, uint32_t) { return true; }).installed == 7);
+  auto& c = sys.contacts;
+  auto pair_tag = [&](uint32_t i, uint32_t e) {  // ids 10+k and 11+k: tag k + 1
+    return static_cast<double>(std::min(sys.particles.id[i], sys.particles.id[c.partner[e]]) - 9);
+  };
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i)
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e)
+      if (c.history[e].bond >= 0) sys.bonds[c.history[e].bond].width = pair_tag(i, e);
+  // Reverse the store.
+  const int32_t nb = static_cast<int32_t>(sys.bonds.size());
+  std::reverse(sys.bonds.begin(), sys.bonds.end());
+  for (auto& h : c.history)
+    if (h.bond >= 0) h.bond = nb - 1 - h.bond;
+  // Break the bond of the pair tagged 4 by hand, as a break does: the bond is marked unbonded and
+  // its contact lets go of it (the store keeps it until the next rebuild).
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i)
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e)
+      if (c.history[e].bond >= 0 && pair_tag(i, e) == 4.0) {
+        sys.bonds[c.history[e].bond].kind = kUnbonded;
+        c.history[e].bond = -1;
+      }
+  REQUIRE(sys.bonds.size() == 7);
+  sys.evaluate_forces_frozen_history();
+  std::map<uint64_t, double> fx_before;
+  for (std::size_t i = 0; i < sys.particles.size(); ++i) fx_before[sys.particles.id[i]] = sys.particles.fx[i];
+  sys.remove_particles(std::vector<uint8_t>(sys.particles.size(), 1));  // removes none, rebuilds
+  REQUIRE(sys.bonds.size() == 6);
+  int32_t expected = 0;
+  for (uint32_t i = 0; i + 1 < c.start.size(); ++i)
+    for (uint32_t e = c.start[i]; e < c.start[i + 1]; ++e) {
+      const int32_t b = c.history[e].bond;
+      if (pair_tag(i, e) == 4.0) {
+        CHECK(b == -1);
+        continue;
+      }
+      if (b < 0) continue;
+      CHECK(b == expected++);
+      CHECK(sys.bonds[b].width == pair_tag(i, e));
+      CHECK(sys.bonds[b].kind == kContactBond);
+    }
+  CHECK(expected == 6);
+  CHECK(sys.intact_bonds(kContactBond) == 6);
+  sys.evaluate_forces_frozen_history();
+  for (std::size_t i = 0; i < sys.particles.size(); ++i) CHECK(sys.particles.fx[i] == fx_before.at(sys.particles.id[i]));
 }
