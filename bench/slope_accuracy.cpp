@@ -619,7 +619,26 @@ std::string markdown(const std::vector<Run>& runs, const Spread& sp, const Bins&
       << " m). Their initial surfaces, different packings carved alike, already differ by " << sci(sp.initial_pairwise)
       << " (pairwise RMS over H): that much of the profile spread is the packing's roughness at the grain scale, not the "
          "slide's chaos, while seed 1's runs all start from the same packing. ";
-  else
+  if (spread) {
+    // A seed without runout stood through the input: the runout spread is then that between a slope
+    // that slides and one that stands (a marginal slope), not a scatter about one outcome.
+    std::vector<int> stood, slid;
+    for (const Run& r : runs)
+      if (r.at_default_resolution()) (r.runout > 0 ? slid : stood).push_back(r.seed);
+    if (!stood.empty() && !slid.empty()) {
+      auto list = [](const std::vector<int>& v) {
+        std::string t;
+        for (std::size_t k = 0; k < v.size(); ++k) t += (k ? (k + 1 == v.size() ? " and " : ", ") : "") + std::to_string(v[k]);
+        return t;
+      };
+      s << "**Seed" << (stood.size() > 1 ? "s " : " ") << list(stood) << (stood.size() > 1 ? " do" : " does")
+        << " not slide at all** (no runout beyond one d50) while seed" << (slid.size() > 1 ? "s " : " ") << list(slid)
+        << (slid.size() > 1 ? " slide" : " slides") << ": the demo slope is marginal (docs/calibration.md, \"The demo is "
+           "marginal\"), so the runout spread is that between a slope that fails and one that stands, and whether one run "
+           "of the demo slides at all is less certain than anything the resolution changes. ";
+    }
+  }
+  if (!spread)
     s << "With one seed the spread was not measured, so the errors below cannot be told from noise. ";
   for (const Run& r : runs) {
     if (r.role != "default" && r.role != "coarse" && r.role != "fine") continue;
