@@ -82,21 +82,9 @@ int main(int argc, char** argv) {
       sys = DemSystem{};
       sys.settings = settings;
       StateFile cf = read_state(checkpoint_path, sys, {"consolidate-checkpoint"});
-      {
-        auto f = h5::open_file(checkpoint_path);
-        if (!h5::exists(f, "/checkpoint") || !h5::has_attribute(h5::open_group(f, "/checkpoint"), "fingerprint") ||
-            h5::read_string_attribute(h5::open_group(f, "/checkpoint"), "fingerprint") != fingerprint)
-          throw InputError("the checkpoint " + checkpoint_path + " was written with other inputs or options; delete it to "
-                           "start over, or rerun with the same command");
-      }
-      restored = read_consolidate_checkpoint(checkpoint_path);
-      {
-        auto cg = h5::open_group(h5::open_file(checkpoint_path), "/checkpoint");
-        if (h5::has_attribute(cg, "threads") && h5::read_uint_attribute(cg, "threads") != static_cast<uint64_t>(ctx.threads))
-          log_warning("the checkpoint was written with " + std::to_string(h5::read_uint_attribute(cg, "threads")) +
-                      " threads and this run uses " + std::to_string(ctx.threads) +
-                      ": the result will not be bit-identical to an uninterrupted run");
-      }
+      restored = read_consolidate_checkpoint(checkpoint_path);  // refuses a file without a complete /checkpoint
+      check_checkpoint_stamp(h5::open_group(h5::open_file(checkpoint_path), "/checkpoint"), checkpoint_path, fingerprint,
+                             static_cast<uint64_t>(ctx.threads));
       g = read_slope(checkpoint_path);
       // The time step of the run so far (a fresh run sets it before the bonds stiffen the assembly).
       if (cf.dt > 0) sys.settings.time_step = cf.dt;
@@ -114,8 +102,7 @@ int main(int argc, char** argv) {
         write_slope(f, g);
         write_consolidate_checkpoint(f, c);
         auto cg = h5::open_group(f, "/checkpoint");
-        h5::write_attribute(cg, "fingerprint", fingerprint);
-        h5::write_uint_attribute(cg, "threads", static_cast<uint64_t>(ctx.threads));
+        stamp_checkpoint(cg, fingerprint, static_cast<uint64_t>(ctx.threads));
       });
       log_info(std::string("consolidate: checkpoint in the ") + (c.phase == ConsolidateCheckpoint::ramp ? "ramp" : "relaxation") +
                " after " + std::to_string(c.steps_done) + " steps (" + checkpoint_path + ")");

@@ -1,4 +1,5 @@
 #include "scene/coupled_run.hpp"
+#include "scene/tool_runner.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -474,7 +475,7 @@ void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSys
                              const std::string& fingerprint) {
   auto g = h5::create_group(file, "/checkpoint");
   const auto& L = r.loop;
-  h5::write_attribute(g, "fingerprint", fingerprint);
+  stamp_checkpoint(g, fingerprint, static_cast<uint64_t>(sys.threads()));
   h5::write_uint_attribute(g, "steps_total", L.steps_total);
   h5::write_uint_attribute(g, "steps_done", L.steps_done);
   h5::write_uint_attribute(g, "steps_since_fluid", L.steps_since_fluid);
@@ -488,7 +489,6 @@ void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSys
   h5::write_attribute(g, "face_angle_before", L.face_angle_before);
   h5::write_attribute(g, "mass_residual_max", L.mass_residual_max);
   h5::write_attribute(g, "energy_residual_max_relative", r.energy_residual_max_relative);
-  h5::write_uint_attribute(g, "threads", static_cast<uint64_t>(sys.threads()));
   h5::write_1d(g, "monitor_ids", L.monitor_ids);
   h5::write_1d(g, "monitor_origin", L.monitor_origin);
   const auto& E = sys.energy;
@@ -525,10 +525,7 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
   auto g = h5::open_group(f, "/checkpoint");
   if (!h5::has_attribute(g, "complete"))
     throw InputError(path + " is an incomplete checkpoint; delete it to start over");
-  const std::string fp = h5::read_string_attribute(g, "fingerprint");
-  if (fp != fingerprint)
-    throw InputError("the checkpoint " + path + " was written with other inputs or options; delete it to start over, or "
-                     "rerun with the same command");
+  check_checkpoint_stamp(g, path, fingerprint, static_cast<uint64_t>(sys.threads()));
   auto& L = rep.loop;
   L.steps_total = h5::read_uint_attribute(g, "steps_total");
   L.steps_done = h5::read_uint_attribute(g, "steps_done");
@@ -543,10 +540,6 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
   L.face_angle_before = h5::read_double_attribute(g, "face_angle_before");
   L.mass_residual_max = h5::read_double_attribute(g, "mass_residual_max");
   rep.energy_residual_max_relative = h5::read_double_attribute(g, "energy_residual_max_relative");
-  const auto threads = h5::read_uint_attribute(g, "threads");
-  if (threads != static_cast<uint64_t>(sys.threads()))
-    log_warning("the checkpoint was written with " + std::to_string(threads) + " threads and this run uses " +
-                std::to_string(sys.threads()) + ": the result will not be bit-identical to an uninterrupted run");
   L.monitor_ids = h5::read_1d<uint64_t>(g, "monitor_ids");
   L.monitor_origin = h5::read_1d<double>(g, "monitor_origin");
   const auto e = h5::read_1d<double>(g, "energy_ledger");

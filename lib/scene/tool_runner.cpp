@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/progress.hpp"
 #include "params/case_file.hpp"
 #include "mhslide/version.hpp"
 
@@ -202,6 +203,25 @@ std::string checkpoint_fingerprint(const ToolContext& ctx) {
   if (!ctx.config_text.empty())
     for (const auto& e : case_section_entries(ctx.config_text, ctx.section, ctx.config_path)) fp += e.key + "=" + e.value + ";";
   return fp + "|" + resumable_command(ctx.command_line);
+}
+
+void stamp_checkpoint(hid_t checkpoint_group, const std::string& fingerprint, uint64_t threads) {
+  h5::write_attribute(checkpoint_group, "fingerprint", fingerprint);
+  h5::write_uint_attribute(checkpoint_group, "threads", threads);
+}
+
+void check_checkpoint_stamp(hid_t checkpoint_group, const std::string& path, const std::string& fingerprint,
+                            uint64_t threads) {
+  if (!h5::has_attribute(checkpoint_group, "fingerprint") ||
+      h5::read_string_attribute(checkpoint_group, "fingerprint") != fingerprint)
+    throw InputError("the checkpoint " + path + " was written with other inputs or options; delete it to start over, or "
+                     "rerun with the same command");
+  if (h5::has_attribute(checkpoint_group, "threads")) {
+    const uint64_t written = h5::read_uint_attribute(checkpoint_group, "threads");
+    if (written != threads)
+      log_warning("the checkpoint was written with " + std::to_string(written) + " threads and this run uses " +
+                  std::to_string(threads) + ": the result will not be bit-identical to an uninterrupted run");
+  }
 }
 
 }  // namespace mhslide

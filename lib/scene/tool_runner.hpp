@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "io/hdf5.hpp"
 #include "io/state_file.hpp"
 #include "params/parameter_set.hpp"
 
@@ -41,6 +42,12 @@ std::string resumable_command(const std::string& command_line);
 // entries, so edits elsewhere in the file or in comments do not invalidate it) and the resumable
 // command line.
 std::string checkpoint_fingerprint(const ToolContext& ctx);
+// The stamp every checkpoint carries in its /checkpoint group: the fingerprint and the thread
+// count it was written with. check_checkpoint_stamp refuses (InputError) a checkpoint of other
+// inputs or options, and warns when the thread count differs (no longer bit-identical).
+void stamp_checkpoint(hid_t checkpoint_group, const std::string& fingerprint, uint64_t threads);
+void check_checkpoint_stamp(hid_t checkpoint_group, const std::string& path, const std::string& fingerprint,
+                            uint64_t threads);
 
 int run_tool(int argc, char** argv, const ToolSpec& spec,
              const std::function<void(ParameterSet&, ToolContext&)>& declare,
