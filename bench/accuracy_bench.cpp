@@ -611,7 +611,7 @@ Problem problem_seepage() {
                 std::to_string(sys.particles.size()) + " fixed disks, upward seepage at 1 g (bottom excess pressure 0.1 Pa)";
   for (auto [nx, ny] : std::vector<std::pair<long, long>>{{5, 3}, {7, 5}, {10, 7}, {14, 10}, {20, 14}}) {
     FluidParams fp = grid(0.0, 0.0, W, H, nx, ny);
-    fp.bottom_excess_pressure = 0.1;
+    fp.boundary[kBottom].excess_pressure = 0.1;
     Fluid fluid;
     fluid.initialize(fp, g);
     Coupling cpl;

@@ -98,6 +98,8 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
   const double cell_area = dx * dy;
   const double inv_dx = 1.0 / dx, inv_dy = 1.0 / dy;
   const double floor_eps = fluid.params.porosity_floor;
+  const FluidRegimeParams regime = fluid.params.regime;
+  if (s.added_mass_density.size() != static_cast<std::size_t>(nx * ny)) s.added_mass_density.assign(static_cast<std::size_t>(nx * ny), 0.0);
 
   // The disks [b, e) of one chunk into its buffer (rows [lo, hi] of the grid).
   auto map_chunk = [&](long b, long e, std::vector<MapSums>& buf, long lo) {
@@ -218,7 +220,8 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
           skvx += m.kvx;
           skvy += m.kvy;
         }
-        const double eps2 = std::max(0.0, 1.0 - solid / cell_area);
+        const double solid_fraction = std::min(1.0, solid / cell_area);
+        const double eps2 = 1.0 - solid_fraction;
         double eps3 = porosity_3d_from_2d(eps2);
         if (eps3 < floor_eps) {  // a named floor, counted
           eps3 = floor_eps;
@@ -231,6 +234,9 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
         s.beta[c] = sv > 0 ? (conservative ? skv / cell_area : (1.0 - eps3) * skv / sv) : 0.0;
         s.vbar_x[c] = skv > 0 ? skvx / skv : 0.0;
         s.vbar_y[c] = skv > 0 ? skvy / skv : 0.0;
+        // The drained share of the cell's pore water rides with its disks (fluid_regime.hpp).
+        s.added_mass_density[c] =
+            drained_added_mass_density(fluid_inertia_weight(regime, eps3), eps3, solid_fraction, s.rho[c]);
       }
     }
   }
@@ -276,7 +282,17 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
   const double y_top = fluid.params.y0 + fluid.params.height, g_over_K = g / fluid.params.bulk_modulus;
   // Reciprocals of the pressure gradient's spacings: h inside, h/2 to a boundary value.
   const double idx = 1.0 / dx, idy = 1.0 / dy, ihdx = 1.0 / (0.5 * dx), ihdy = 1.0 / (0.5 * dy);
-  const double bottom = fluid.params.bottom_excess_pressure;
+  // Boundary values of p' half a cell beyond the grid (an impervious side: the cell's own value).
+  const double p_left = fluid.boundary_pressure(kLeft), p_right = fluid.boundary_pressure(kRight);
+  const double p_bottom = fluid.boundary_pressure(kBottom), p_top = fluid.boundary_pressure(kTop);
+  const bool imp_left = fluid.impervious(kLeft), imp_right = fluid.impervious(kRight);
+  const bool imp_bottom = fluid.impervious(kBottom), imp_top = fluid.impervious(kTop);
+  // Pore water riding with the disks (the drained form): the disks' inertia factor m/(m + m_w).
+  const bool added_mass = s.added_mass_density.size() == static_cast<std::size_t>(nx * ny) &&
+                          fluid.params.regime.regime != FluidRegime::dynamic;
+  const double* AMD = added_mass ? s.added_mass_density.data() : nullptr;
+  if (sys.external.inertia_factor.size() != n) sys.external.inertia_factor.assign(n, 1.0);
+  double* ext_if = sys.external.inertia_factor.data();
   const double* PX = p.x.data();
   const double* PY = p.y.data();
   const double* PR = p.radius.data();
@@ -310,11 +326,13 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
         const long ci = floor_index(fi), cj = floor_index(fj);
         if (ci < 0 || cj < 0 || ci >= nx || cj >= ny) {  // outside the grid: no fluid forces
           ext_fx[i] = ext_fy[i] = ext_k[i] = 0.0;
+          ext_if[i] = 1.0;
           cell_of[k] = -1;
           continue;
         }
         const long c = cj * nx + ci;
         cell_of[k] = c;
+        ext_if[i] = AMD ? rho_p / (rho_p + AMD[c]) : 1.0;
         col_of[k] = ci;
         row_of[k] = cj;
         // Sphere volume; the sphere forces are applied to the disk scaled by m_disk/m_sphere =
@@ -358,8 +376,10 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
           const long ci = col_of[k], cj = row_of[k];
           const double* pr = P + c;
           const double pc = pr[0];
-          const double pw = ci > 0 ? pr[-1] : 0.0, pe = ci + 1 < nx ? pr[1] : 0.0;
-          const double ps = cj > 0 ? pr[-nx] : bottom, pn = cj + 1 < ny ? pr[nx] : 0.0;
+          const double pw = ci > 0 ? pr[-1] : (imp_left ? pc : p_left);
+          const double pe = ci + 1 < nx ? pr[1] : (imp_right ? pc : p_right);
+          const double ps = cj > 0 ? pr[-nx] : (imp_bottom ? pc : p_bottom);
+          const double pn = cj + 1 < ny ? pr[nx] : (imp_top ? pc : p_top);
           const double sx = std::clamp((PX[i] - x0) * idx - static_cast<double>(ci), 0.0, 1.0);
           const double sy = std::clamp((PY[i] - y0) * idy - static_cast<double>(cj), 0.0, 1.0);
           const double gx = (1.0 - sx) * (pc - pw) * (ci > 0 ? idx : ihdx) + sx * (pe - pc) * (ci + 1 < nx ? idx : ihdx);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -41,6 +42,7 @@ void Fluid::initialize(const FluidParams& p, double gravity) {
   s.vbar_y.assign(nc, 0.0);
   s.fx_extra.assign(nc, 0.0);
   s.fy_extra.assign(nc, 0.0);
+  s.inertia_weight.assign(nc, 1.0);
   s.rho.resize(nc);
   for (long j = 0; j < s.ny; ++j)
     for (long i = 0; i < s.nx; ++i) s.rho[s.cell(i, j)] = hydrostatic_density(s.cell_y(j));
@@ -86,6 +88,39 @@ std::vector<double> Fluid::cell_velocity() const {
   return out;
 }
 
+double Fluid::excess_pressure_bound(double solid_density) const {
+  if (params.max_excess_pressure > 0) return params.max_excess_pressure;
+  return 2.0 * solid_density * state.gravity * params.height;
+}
+
+void Fluid::check_physical_bounds() const {
+  const auto& s = state;
+  const double bound = excess_pressure_bound();
+  double worst = 0.0;
+  std::size_t at = 0;
+  for (std::size_t c = 0; c < s.p.size(); ++c) {
+    const double a = std::fabs(s.p[c]);
+    if (!(a <= worst)) { worst = a; at = c; }  // also takes a NaN
+  }
+  char buf[400];
+  if (!(worst <= bound)) {
+    std::snprintf(buf, sizeof buf,
+                  "the fluid left its physical bounds at t = %.6g s: excess pressure %.3g Pa in cell (%ld, %ld) exceeds "
+                  "max_excess_pressure %.3g Pa (the coupled run is unstable); lower coupling_interval or max_fluid_step, "
+                  "or check the fluid regime and viscosity",
+                  s.time, s.p[at], static_cast<long>(at % s.nx), static_cast<long>(at / s.nx), bound);
+    throw RunError(buf);
+  }
+  const double v = max_speed();
+  if (!(v <= params.max_fluid_speed)) {
+    std::snprintf(buf, sizeof buf,
+                  "the fluid left its physical bounds at t = %.6g s: fluid speed %.3g m/s exceeds max_fluid_speed %.3g m/s "
+                  "(the coupled run is unstable); lower coupling_interval or max_fluid_step",
+                  s.time, v, params.max_fluid_speed);
+    throw RunError(buf);
+  }
+}
+
 double Fluid::advective_time_step_limit(double cfl) const {
   const double m = max_speed();
   return m > 0 ? cfl * std::min(state.dx, state.dy) / m : 1e300;
@@ -125,7 +160,15 @@ void Fluid::step(double dt) {
   if (system_.nx != nx || system_.ny != ny || system_.diag.size() != nc) system_.resize(nx, ny);
   std::vector<double>& rhs = w.rhs;
   rhs.resize(nc);
-  const double bottom = params.bottom_excess_pressure;
+  // The boundary values of p' (impervious sides take no flow: their faces get D = 0 below).
+  const double p_left = boundary_pressure(kLeft), p_right = boundary_pressure(kRight);
+  const double p_bottom = boundary_pressure(kBottom), p_top = boundary_pressure(kTop);
+  const bool imp_left = impervious(kLeft), imp_right = impervious(kRight);
+  const bool imp_bottom = impervious(kBottom), imp_top = impervious(kTop);
+  // The weight of the dynamic form per cell (fluid_regime.hpp): 1 everywhere in the dynamic regime.
+  if (s.inertia_weight.size() != nc) s.inertia_weight.assign(nc, 1.0);
+  for (std::size_t c = 0; c < nc; ++c) s.inertia_weight[c] = fluid_inertia_weight(params.regime, s.eps[c]);
+  const double* WGT = s.inertia_weight.data();
   const double* P = s.p.data();
   const double* EPS = s.eps.data();
   const double* RHO = s.rho.data();
@@ -156,6 +199,7 @@ void Fluid::step(double dt) {
     const double* br = BETA + j * nx;
     const double* vr = VBX + j * nx;
     const double* fr = FX + j * nx;
+    const double* wr = WGT + j * nx;
     const double* u = U0 + j * nu;
     const double* us_ = j > 0 ? U0 + (j - 1) * nu : u;        // row j - 1 (clamped)
     const double* un_ = j + 1 < ny ? U0 + (j + 1) * nu : u;   // row j + 1 (clamped)
@@ -170,7 +214,18 @@ void Fluid::step(double dt) {
       const double vb = 0.5 * (vr[il] + vr[ir]);
       const double uc = u[i];
       const double er = e * r;
+      // The drained form drops the fluid's inertia, advection and viscosity (weight wf = 0): the
+      // drag then balances the pressure gradient (Darcy) and u** = vbar + force/beta.
+      const double wf = 0.5 * (wr[il] + wr[ir]);
+      double erw = wf * er;
+      if (erw + dt * b <= 1e-12 * er) erw = er;  // no drag to balance: the inertia stays
       double force;  // eps rho du/dt of the predictor (N/m^3): advection, viscosity, pressure, Magnus
+      if ((i == 0 && imp_left) || (i == nx && imp_right)) {
+        rx[i] = er;  // an impervious side: no flow, and no pressure coupling (D = 0)
+        us[i] = 0.0;
+        Du[i] = 0.0;
+        continue;
+      }
       if (i > 0 && i < nx) {
         const double fxx = 0.5 * (fr[il] + fr[ir]);
         const double va = 0.25 * (vlo[i - 1] + vlo[i] + vhi[i - 1] + vhi[i]);
@@ -179,17 +234,18 @@ void Fluid::step(double dt) {
         const double lap = (u[i + 1] - 2 * uc + u[i - 1]) * idx2 + (un_[i] - 2 * uc + us_[i]) * idy2;
         const double gradp = (pr[i] - pr[i - 1]) * idx;
         const double pg = model_b ? gradp : e * gradp;
-        force = -er * (uc * dudx + va * dudy) + e * mu * lap - pg - fxx;
+        force = wf * (-er * (uc * dudx + va * dudy) + e * mu * lap) - pg - fxx;
       } else {
         // Open boundary face: pressure force from the boundary value half a cell away.
-        const double gradp = i == 0 ? (pr[0] - 0.0) * ihdx : (0.0 - pr[nx - 1]) * ihdx;
+        const double gradp = i == 0 ? (pr[0] - p_left) * ihdx : (p_right - pr[nx - 1]) * ihdx;
         const double pg = model_b ? gradp : e * gradp;
         force = -pg - fr[i == 0 ? 0 : nx - 1];
       }
-      // u* = u + dt force/(eps rho), then the implicit drag u** = (eps rho u* + dt beta vbar)/(eps rho + dt beta).
-      const double inv = 1.0 / (er + dt * b);
+      // u* = u + dt force/(eps rho), then the implicit drag u** = (eps rho u* + dt beta vbar)/(eps rho + dt beta),
+      // with w eps rho for eps rho (the drained form: u** = vbar + force/beta).
+      const double inv = 1.0 / (erw + dt * b);
       rx[i] = er;
-      us[i] = (er * uc + dt * (force + b * vb)) * inv;
+      us[i] = (erw * uc + dt * (force + b * vb)) * inv;
       Du[i] = model_b ? dt * inv : dt * e * inv;
     }
   };
@@ -203,6 +259,7 @@ void Fluid::step(double dt) {
     const double* vl = VBY + jl * nx; const double* vh = VBY + jr * nx;
     const double* fl = FY + jl * nx; const double* fh = FY + jr * nx;
     const double* pl = P + jl * nx; const double* ph = P + jr * nx;
+    const double* wl = WGT + jl * nx; const double* wh = WGT + jr * nx;
     const double rhl = rho_h[jl], rhh = rho_h[jr];
     const double* v = V0 + j * nx;
     const double* vsouth = j > 0 ? V0 + (j - 1) * nx : v;
@@ -210,12 +267,23 @@ void Fluid::step(double dt) {
     const double* ulo = U0 + jl * nu;  // x-faces of the cell rows below and above
     const double* uhi = U0 + jr * nu;
     const bool interior = j > 0 && j < ny;
+    if ((j == 0 && imp_bottom) || (j == ny && imp_top)) {  // an impervious side: no flow, D = 0
+      for (long i = 0; i < nx; ++i) {
+        ry[i] = 0.5 * (el[i] + eh[i]) * 0.5 * (rl[i] + rh[i]);
+        vs[i] = 0.0;
+        Dv[i] = 0.0;
+      }
+      return;
+    }
     for (long i = 0; i < nx; ++i) {
       const long iw = i > 0 ? i - 1 : 0, ie = i + 1 < nx ? i + 1 : nx - 1;  // clamped neighbours
       const double e = 0.5 * (el[i] + eh[i]), r = 0.5 * (rl[i] + rh[i]), b = 0.5 * (bl[i] + bh[i]);
       const double vb = 0.5 * (vl[i] + vh[i]);
       const double vc = v[i];
       const double er = e * r;
+      const double wf = 0.5 * (wl[i] + wh[i]);  // the drained form's weight, as on the x-faces
+      double erw = wf * er;
+      if (erw + dt * b <= 1e-12 * er) erw = er;
       double force;
       if (interior) {
         const double fyy = 0.5 * (fl[i] + fh[i]);
@@ -227,16 +295,16 @@ void Fluid::step(double dt) {
         const double gradp = (ph[i] - pl[i]) * idy;
         const double pg = model_b ? gradp : e * gradp;
         const double body = -e * dry * g;
-        force = -er * (ua * dvdx + vc * dvdy) + e * mu * lap - pg + body - fyy;
+        force = wf * (-er * (ua * dvdx + vc * dvdy) + e * mu * lap) - pg + body - fyy;
       } else {
-        const double gradp = j == 0 ? (ph[i] - bottom) * ihdy : (0.0 - pl[i]) * ihdy;
+        const double gradp = j == 0 ? (ph[i] - p_bottom) * ihdy : (p_top - pl[i]) * ihdy;
         const double pg = model_b ? gradp : e * gradp;
         const double drc = j == 0 ? rh[i] - rhh : rl[i] - rhl;
         force = -pg - e * drc * g - (j == 0 ? fh[i] : fl[i]);
       }
-      const double inv = 1.0 / (er + dt * b);
+      const double inv = 1.0 / (erw + dt * b);
       ry[i] = er;
-      vs[i] = (er * vc + dt * (force + b * vb)) * inv;
+      vs[i] = (erw * vc + dt * (force + b * vb)) * inv;
       Dv[i] = model_b ? dt * inv : dt * e * inv;
     }
   };
@@ -403,6 +471,7 @@ void Fluid::step(double dt) {
   s.last_mass_residual = std::fabs(mass_lin - mass_old - dt * inflow) / std::max(mass_old, 1e-300);
   s.time += dt;
   ++s.steps;
+  check_physical_bounds();
 }
 
 }  // namespace mhslide

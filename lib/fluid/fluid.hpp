@@ -4,9 +4,10 @@
 // fluid's own compressible hydrostatic profile with the semi-implicit pressure correction of
 // section 5: explicit advection (first-order upwind) and viscosity, pointwise implicit drag, and a
 // symmetric positive-definite pressure-Helmholtz equation (matrix-free PCG with a Neumann-series
-// preconditioner, fluid/pressure_solver.hpp) that makes acoustics and drag implicit. Boundaries:
-// static hydraulic pressure on every side (p' = 0) or an imposed excess head on one side
-// (seepage); velocities have zero normal gradient; the box walls are invisible to the fluid.
+// preconditioner, fluid/pressure_solver.hpp) that makes acoustics and drag implicit. In dense cells
+// the fluid can drop its own inertia (the drained form, fluid/fluid_regime.hpp). Boundaries, per
+// side: a pressure (p' = 0, the static hydraulic pressure, or an imposed excess head) with zero
+// normal velocity gradient, or impervious; the box walls are invisible to the fluid.
 // Cell fields are y-major: index j*nx + i.
 #include <algorithm>
 #include <cmath>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "coupling/drag_laws.hpp"
+#include "fluid/fluid_regime.hpp"
 #include "fluid/pressure_solver.hpp"
 
 namespace mhslide {
@@ -39,8 +41,12 @@ struct FluidParams {
   // Smaller grids use fewer threads: the paper grid's 33,087 cells run on one (on the shared
   // 2-core machine a two-thread step measured slower than a one-thread one; docs/fluid.md, "Cost").
   long min_cells_per_thread = 40000;
-  // Seepage: an imposed excess pressure on the bottom boundary (Pa; 0 = static on all sides).
-  double bottom_excess_pressure = 0.0;
+  FluidRegimeParams regime;          // dynamic, drained or blended by porosity (fluid_regime.hpp)
+  FluidBoundary boundary[4];         // left, right, bottom, top (Side): static pressure by default
+  // Physical bounds: |p'| above this stops the run (RunError; 0: 2 rho_s |g| height, twice the
+  // weight of a column of solid grains as tall as the domain, which no excess pressure can exceed).
+  double max_excess_pressure = 0.0;  // Pa
+  double max_fluid_speed = 1e3;      // m/s; above it the run stops (RunError)
 };
 
 struct FluidState {
@@ -55,6 +61,10 @@ struct FluidState {
   std::vector<double> beta;     // interphase coefficient, kg m^-3 s^-1
   std::vector<double> vbar_x, vbar_y;   // solid-volume mean particle velocity, m/s
   std::vector<double> fx_extra, fy_extra;  // explicit force per volume on the fluid (Magnus), N/m^3
+  std::vector<double> inertia_weight;   // w of the last step: 1 dynamic, 0 drained (fluid_regime.hpp)
+  // Pore water carried by the disks of a cell per unit disk area (kg/m^3), from the coupling's map
+  // (drained_added_mass_density); 0 where the fluid keeps its own inertia.
+  std::vector<double> added_mass_density;
   double gravity = 9.81;        // |g| of the hydrostatic profile, m/s^2
   double time = 0;
   uint64_t steps = 0;
@@ -113,6 +123,16 @@ class Fluid {
   // Cell-centred velocity (ny, nx, 2) for output.
   std::vector<double> cell_velocity() const;
   double advective_time_step_limit(double cfl = 0.5) const;
+  // The boundary value of p' on a side (0 for an impervious side: never read there).
+  double boundary_pressure(Side side) const {
+    return params.boundary[side].kind == BoundaryKind::pressure ? params.boundary[side].excess_pressure : 0.0;
+  }
+  bool impervious(Side side) const { return params.boundary[side].kind == BoundaryKind::impervious; }
+  // The |p'| bound in use (FluidParams::max_excess_pressure, or its default from the domain).
+  double excess_pressure_bound(double solid_density = 2600.0) const;
+  // Throws RunError naming the cause and the fix when p' or the fluid speed leave their bounds or
+  // are not finite (called after every step).
+  void check_physical_bounds() const;
 
  private:
   FivePointSystem system_;  // the pressure equation's stencil, refilled every step
@@ -142,9 +162,12 @@ inline void Fluid::excess_pressure_gradient_in_cell(long i, long j, double& gx, 
   const auto& s = state;
   const double* p = s.p.data() + j * s.nx + i;
   const double pc = p[0];
-  // Neighbour values; outside the grid the boundary value (p' = 0, or the imposed bottom excess).
-  const double pw = i > 0 ? p[-1] : 0.0, pe = i + 1 < s.nx ? p[1] : 0.0;
-  const double ps = j > 0 ? p[-s.nx] : params.bottom_excess_pressure, pn = j + 1 < s.ny ? p[s.nx] : 0.0;
+  // Neighbour values; outside the grid the boundary value (p' = 0 or an imposed excess), or at an
+  // impervious side the cell's own (zero normal gradient).
+  const double pw = i > 0 ? p[-1] : (impervious(kLeft) ? pc : boundary_pressure(kLeft));
+  const double pe = i + 1 < s.nx ? p[1] : (impervious(kRight) ? pc : boundary_pressure(kRight));
+  const double ps = j > 0 ? p[-s.nx] : (impervious(kBottom) ? pc : boundary_pressure(kBottom));
+  const double pn = j + 1 < s.ny ? p[s.nx] : (impervious(kTop) ? pc : boundary_pressure(kTop));
   const double hxl = i > 0 ? s.dx : 0.5 * s.dx, hxr = i + 1 < s.nx ? s.dx : 0.5 * s.dx;
   const double hyl = j > 0 ? s.dy : 0.5 * s.dy, hyr = j + 1 < s.ny ? s.dy : 0.5 * s.dy;
   gx = 0.5 * ((pe - pc) / hxr + (pc - pw) / hxl);

@@ -244,7 +244,7 @@ void DemSystem::rebuild_neighbors() {
     for (uint32_t k = 0; k < n; ++k) new_index[order[k]] = k;
     p.permute(order);
     if (external.fx.size() == n) {  // the coupling's per-disk forces follow their disks
-      for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy, &external.magnus_ratio}) {
+      for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy, &external.magnus_ratio, &external.inertia_factor}) {
         if (v->size() != n) continue;  // a diagnostic not filled yet
         std::vector<double> t(n);
         for (uint32_t k = 0; k < n; ++k) t[k] = (*v)[order[k]];
@@ -389,7 +389,7 @@ std::size_t DemSystem::remove_particles(const std::vector<uint8_t>& keep) {
     kept.push_back(r);
   }
   if (external.fx.size() == keep.size()) {
-    for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy, &external.magnus_ratio}) {
+    for (auto* v : {&external.fx, &external.fy, &external.drag_rate, &external.ux, &external.uy, &external.magnus_ratio, &external.inertia_factor}) {
       if (v->size() != keep.size()) continue;
       std::size_t w = 0;
       for (std::size_t k = 0; k < keep.size(); ++k)
@@ -658,17 +658,21 @@ void DemSystem::compute_forces_dispatch(bool book, bool measure) {
 namespace {
 // The coupling's per-disk forces as the kicks see them (all zero when there are none).
 struct ExternalView {
-  const double *fx = nullptr, *fy = nullptr, *rate = nullptr, *ux = nullptr, *uy = nullptr;
+  const double *fx = nullptr, *fy = nullptr, *rate = nullptr, *ux = nullptr, *uy = nullptr, *inertia = nullptr;
   ExternalView(const ExternalForces& e, std::size_t n) {
     if (!e.enabled || e.fx.size() != n) return;
     fx = e.fx.data(); fy = e.fy.data(); rate = e.drag_rate.data(); ux = e.ux.data(); uy = e.uy.data();
+    if (e.inertia_factor.size() == n) inertia = e.inertia_factor.data();
   }
   double force_x(uint32_t i) const { return fx ? fx[i] : 0.0; }
   double force_y(uint32_t i) const { return fy ? fy[i] : 0.0; }
-  // v <- v + h a, with the linear drag k (u - v) taken implicitly (stable for any k h).
+  // m/(m + m_w) of the disk's translation (the pore water riding with it; 1 without).
+  double inertia_factor(uint32_t i) const { return inertia ? inertia[i] : 1.0; }
+  // v <- v + h a, with the linear drag k (u - v) taken implicitly (stable for any k h); a already
+  // holds the inertia factor f, and the drag's acceleration is f k (u - v).
   void kick(uint32_t i, double h, double ax, double ay, double& vx, double& vy) const {
     if (rate && rate[i] > 0.0) {
-      const double k = rate[i], inv = 1.0 / (1.0 + h * k);
+      const double k = rate[i] * inertia_factor(i), inv = 1.0 / (1.0 + h * k);
       vx = (vx + h * (ax + k * ux[i])) * inv;
       vy = (vy + h * (ay + k * uy[i])) * inv;
     } else {
@@ -676,8 +680,8 @@ struct ExternalView {
       vy += h * ay;
     }
   }
-  // The drag force per unit mass the implicit kick applied, k (u - v_new): the kick is exactly
-  // v_new = v + h (a + k (u - v_new)).
+  // The drag force per unit (disk) mass the implicit kick applied, k (u - v_new): the kick is
+  // exactly v_new = v + h (a + f k (u - v_new)).
   double drag_x(uint32_t i, double vx_new) const { return rate && rate[i] > 0.0 ? rate[i] * (ux[i] - vx_new) : 0.0; }
   double drag_y(uint32_t i, double vy_new) const { return rate && rate[i] > 0.0 ? rate[i] * (uy[i] - vy_new) : 0.0; }
 };
@@ -748,8 +752,9 @@ void DemSystem::first_half_kick_and_drift() {
       const double fgx = MS[i] * gx * bf, fgy = MS[i] * gy * bf;
       const double Fx = FX[i] + fgx + ext.force_x(i), Fy = FY[i] + fgy + ext.force_y(i);
       [[maybe_unused]] const double vx0 = VX[i], vy0 = VY[i], om0 = OM[i];
-      const double ax = locally_damped(Fx, VX[i], alpha) * IM[i];
-      const double ay = locally_damped(Fy, VY[i], alpha) * IM[i];
+      const double im = IM[i] * ext.inertia_factor(i);
+      const double ax = locally_damped(Fx, VX[i], alpha) * im;
+      const double ay = locally_damped(Fy, VY[i], alpha) * im;
       const double aw = locally_damped(TQ[i], OM[i], alpha) * II[i];
       ext.kick(i, h, ax, ay, VX[i], VY[i]);
       OM[i] += h * aw;
@@ -845,7 +850,8 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
       const double fgx = MS[i] * gx * bf, fgy = MS[i] * gy * bf;
       const double Fx = FX[i] + fgx + ext.force_x(i), Fy = FY[i] + fgy + ext.force_y(i);
       [[maybe_unused]] const double vx0 = VX[i], vy0 = VY[i], om0 = OM[i];
-      const double ax = locally_damped(Fx, VX[i], alpha) * IM[i], ay = locally_damped(Fy, VY[i], alpha) * IM[i];
+      const double im = IM[i] * ext.inertia_factor(i);
+      const double ax = locally_damped(Fx, VX[i], alpha) * im, ay = locally_damped(Fy, VY[i], alpha) * im;
       ext.kick(i, h, ax, ay, VX[i], VY[i]);
       OM[i] += h * locally_damped(TQ[i], OM[i], alpha) * II[i];
       if constexpr (kLedger) {
@@ -923,7 +929,16 @@ StepMeasures DemSystem::advance(uint64_t nsteps, bool measure_last) {
 }
 
 double DemSystem::kinetic_energy() const {
-  return particles.kinetic_energy_translational() + particles.kinetic_energy_rotational();
+  double e = particles.kinetic_energy_translational() + particles.kinetic_energy_rotational();
+  // The pore water riding with the disks (drained fluid) moves with them: (1/f - 1) m v^2/2 more.
+  const auto& f = external.inertia_factor;
+  if (external.enabled && f.size() == particles.size())
+    for (std::size_t i = 0; i < f.size(); ++i)
+      if (f[i] < 1.0) {
+        const double v2 = particles.vx[i] * particles.vx[i] + particles.vy[i] * particles.vy[i];
+        e += 0.5 * particles.mass[i] * (1.0 / f[i] - 1.0) * v2;
+      }
+  return e;
 }
 
 double DemSystem::elastic_energy() const {

@@ -68,10 +68,14 @@ struct ExternalForces {
   std::vector<double> fx, fy;          // N/m
   std::vector<double> drag_rate;       // 1/s
   std::vector<double> ux, uy;          // m/s
+  // m/(m + m_w): the disk's translational inertia gains the pore water m_w that rides with it where
+  // the fluid is drained (fluid/fluid_regime.hpp); its weight does not. 1 = none (or empty).
+  std::vector<double> inertia_factor;
   // Diagnostics of the coupling per disk, kept in the disks' order: |F_M|/W (seed Fig 10).
   std::vector<double> magnus_ratio;
   void resize(std::size_t n) {
     fx.assign(n, 0.0); fy.assign(n, 0.0); drag_rate.assign(n, 0.0); ux.assign(n, 0.0); uy.assign(n, 0.0);
+    inertia_factor.assign(n, 1.0);
     magnus_ratio.assign(n, 0.0);
   }
 };

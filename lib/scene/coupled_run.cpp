@@ -71,7 +71,8 @@ FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling*
 }
 
 // Mean horizontal acceleration of the disks with monitor == tag (A = 1, B = 2): contact force,
-// the coupling's explicit force and its drag toward the fluid, per mass.
+// the coupling's explicit force and its drag toward the fluid, per inertial mass (the disk's, with
+// the pore water that rides with it where the fluid is drained).
 double monitored_acceleration(const DemSystem& sys, int32_t tag) {
   const auto& p = sys.particles;
   const auto& e = sys.external;
@@ -82,7 +83,8 @@ double monitored_acceleration(const DemSystem& sys, int32_t tag) {
     if (p.monitor[i] != tag) continue;
     double f = p.fx[i];
     if (ext) f += e.fx[i] + p.mass[i] * e.drag_rate[i] * (e.ux[i] - p.vx[i]);
-    sum += f / p.mass[i];
+    const double inertia = ext && e.inertia_factor.size() == p.size() ? e.inertia_factor[i] : 1.0;
+    sum += f * inertia / p.mass[i];
     ++n;
   }
   return n ? sum / static_cast<double>(n) : std::nan("");
@@ -504,6 +506,7 @@ void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSys
     h5::write_1d(g, "external/ux", x.ux);
     h5::write_1d(g, "external/uy", x.uy);
     if (x.magnus_ratio.size() == x.fx.size()) h5::write_1d(g, "external/magnus_ratio", x.magnus_ratio);
+    if (x.inertia_factor.size() == x.fx.size()) h5::write_1d(g, "external/inertia_factor", x.inertia_factor);
   }
   if (fluid) {
     // Every field of the fluid's state, so the next fluid step sees exactly what it would have.
@@ -557,6 +560,8 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
     x.ux = h5::read_1d<double>(g, "external/ux");
     x.uy = h5::read_1d<double>(g, "external/uy");
     if (h5::exists(g, "external/magnus_ratio")) x.magnus_ratio = h5::read_1d<double>(g, "external/magnus_ratio");
+    if (h5::exists(g, "external/inertia_factor")) x.inertia_factor = h5::read_1d<double>(g, "external/inertia_factor");
+    else x.inertia_factor.assign(x.fx.size(), 1.0);
     if (x.fx.size() != sys.particles.size())
       throw InputError(path + ": /checkpoint/external does not match the particles; delete the checkpoint");
   }

@@ -212,7 +212,7 @@ struct SlopeRun {
   long nc = 0;
 };
 
-SlopeRun run_tiny_slope(const std::string& path, bool fluid_on) {
+SlopeRun run_tiny_slope(const std::string& path, bool fluid_on, FluidRegime regime = FluidRegime::automatic) {
   DemSystem sys;
   sys.settings.threads = 1;
   StateFile in = read_state(path, sys, {"consolidate"});
@@ -227,6 +227,7 @@ SlopeRun run_tiny_slope(const std::string& path, bool fluid_on) {
   p.sea_level = geo.params.sea_level;
   // The box is 0.40 m wide from x = 0; the fluid's top is the sea surface. Cells of about 4 d50.
   p.fluid_params = grid(0.0, 0.0, 0.40, geo.params.sea_level, 13, 10);
+  p.fluid_params.regime.regime = regime;
   p.history_interval = 2e-5;
   Fluid fluid;
   Coupling cpl;
@@ -265,13 +266,21 @@ TEST_CASE("hydrostatic rest (b): the tiny consolidated slope's free disks under 
   const std::string path = (mhslide::testing::tiny_slope_dir() / "consolidate.h5").string();
   const SlopeRun on = run_tiny_slope(path, true);
   const SlopeRun off = run_tiny_slope(path, false);
+  const SlopeRun dyn = run_tiny_slope(path, true, FluidRegime::dynamic);
   WARN("hydrostatic rest (b), tiny slope, 0.01 s model, n_c = " << on.nc << ": fluid on: max |excess p| " << on.max_p
        << " Pa, max fluid speed " << on.max_fluid_speed << " m/s, max disk speed " << on.max_disk_speed
        << " m/s, worst fluid/disk speed ratio " << on.worst_fluid_over_disk << ", max displacement " << on.max_disp
        << " m, max mass residual " << on.max_mass_residual << ";  fluid off: max disk speed " << off.max_disk_speed
-       << " m/s, max displacement " << off.max_disp << " m");
+       << " m/s, max displacement " << off.max_disp << " m; dynamic regime everywhere: max |excess p| " << dyn.max_p
+       << " Pa, worst fluid/disk speed ratio " << dyn.worst_fluid_over_disk);
   CHECK(on.max_p < 100.0);                 // issue 5 bound
-  CHECK(on.worst_fluid_over_disk <= 1.0);  // the fluid is only stirred by the disks
+  CHECK(dyn.max_p < 100.0);
+  // The dynamic fluid is only stirred by the disks. In the drained soil (auto) the pore water moves
+  // with its cell's mean disk velocity of the last fluid update, so it may lag the disks' creep: it
+  // stays within 1.5 x the disks' largest speed over the run.
+  CHECK(dyn.worst_fluid_over_disk <= 1.0);
+  CHECK(on.max_fluid_speed <= 1.5 * on.max_disk_speed);
+  CHECK(dyn.max_disp <= std::max(1.05 * off.max_disp, 1e-4 * 0.0076));
   // The fluid adds drag to a state that is at rest with static buoyancy, and the same buoyancy through
   // -V grad p_h: the disks may not move more than without the fluid. The two runs start from the same
   // state and differ by the drag (which damps) and the round-off of the two buoyancy paths; 5 % margin
@@ -704,7 +713,7 @@ struct Seepage {
   long floor_hits = 0;
 };
 
-// The constant-head test on a fixed bed: bottom_excess_pressure p_b drives an upward seepage at 1 g,
+// The constant-head test on a fixed bed: the bottom boundary's excess pressure p_b drives an upward seepage at 1 g,
 // run to steady state; measured over the window of cells of columns [margin, nx - 1 - margin] and all
 // rows (the y-faces between rows). The lateral sides are at static pressure (p' = 0), so the flow
 // turns outwards near them: K is <U_y>/<i_y> over the window's faces (Darcy's law holds locally,
@@ -718,7 +727,7 @@ Seepage seepage_test(const ParticleStore& bed, double Lx, double Ly, long nx, lo
   const double g = kStandardGravity;
   sys.gravity = {0.0, -g};
   FluidParams fp = grid(0.0, 0.0, Lx, Ly, nx, ny);
-  fp.bottom_excess_pressure = p_b;
+  fp.boundary[kBottom].excess_pressure = p_b;
   fp.model = model;
   Fluid fluid;
   fluid.initialize(fp, g);
@@ -839,7 +848,7 @@ TEST_CASE("seepage: constant-head test through a fixed deposit at e_2D = 0.27 gi
   // box. Two grids: 14 x 7 cells of 52 mm (6.8 d50; the window leaves out one column each side) and
   // the study's cell size, 28 x 14 cells of 26 mm (3.4 d50; two columns each side: the same window).
   // Each in Model A and Model B: for a fixed uniform bed both models must give the same macroscopic
-  // conductivity (docs/fluid.md, "Model B"). bottom_excess_pressure 0.173 Pa: i ~ 5e-5, Re_sup ~ 0.23.
+  // conductivity (docs/fluid.md, "Model B"). the bottom boundary's excess pressure 0.173 Pa: i ~ 5e-5, Re_sup ~ 0.23.
   // (The tiny slope's UCM deposit, which this test used before, has layers of e_2D 0.25-0.28 and
   // cell porosities eps_3D 0.35-0.48 in its small window: K came out 4-6 % below Ergun at the mean
   // porosity; a heterogeneous bed does not conduct like its mean porosity.)
@@ -903,7 +912,7 @@ TEST_CASE("seepage: constant-head test through a fixed deposit at e_2D = 0.27 gi
 TEST_CASE("fixed bed: the pressure drop matches the Ergun formula within 2 % at three flow rates", "[verification]") {
   const OneOmpThread one_thread;
   // Fluid only: a uniform porosity 0.4 of d = 7.6 mm grains at rest, beta = (1 - eps) k_Ergun(|u|) refreshed
-  // every fluid step (particle velocity 0), upward flow imposed by bottom_excess_pressure at 1 g, run to
+  // every fluid step (particle velocity 0), upward flow imposed by the bottom boundary's excess pressure at 1 g, run to
   // steady state. Ergun in superficial velocity U = eps u:
   //   -dp/dy = 150 (1-eps)^2 mu U/(eps^3 d^2) + 1.75 (1-eps) rho U^2/(eps^3 d).
   // The grid is 2 m wide and 0.2 m high (40 x 8): the side boundaries (p' = 0) disturb the flow only
@@ -914,7 +923,7 @@ TEST_CASE("fixed bed: the pressure drop matches the Ergun formula within 2 % at 
   for (double re_target : {1.0, 30.0, 300.0}) {
     const double U_target = re_target * kMu / (kRhoF * d);
     FluidParams fp = grid(-1.0, 0.0, 2.0, H, 40, 8);
-    fp.bottom_excess_pressure = (A * U_target + B * U_target * U_target) * H;
+    fp.boundary[kBottom].excess_pressure = (A * U_target + B * U_target * U_target) * H;
     Fluid fluid;
     fluid.initialize(fp, g);
     FluidState& s = fluid.state;
@@ -1180,7 +1189,7 @@ TEST_CASE("Model B hydrostatic rest: a fixed packed block under the fluid at 100
 TEST_CASE("Model B fixed bed: the same Ergun pressure drop as Model A at three flow rates", "[verification][modelB]") {
   const OneOmpThread one_thread;
   // The fluid-only fixed bed of "fixed bed" (uniform eps = 0.4, d = 7.6 mm grains at rest, upward flow
-  // driven by bottom_excess_pressure at 1 g, 40 x 8 cells over 2 x 0.2 m, to steady state) in both
+  // driven by the bottom boundary's excess pressure at 1 g, 40 x 8 cells over 2 x 0.2 m, to steady state) in both
   // models. Each model gets the beta the coupling hands it: Model A beta_A = (1 - eps) k_Ergun(|u|),
   // Model B beta_B = beta_A/eps (the drag on a sphere over eps). Steady and uniform, Model A balances
   // -eps dp'/dy = beta_A u and Model B -dp'/dy = beta_B u: the same pressure drop for the same flow,
@@ -1193,7 +1202,7 @@ TEST_CASE("Model B fixed bed: the same Ergun pressure drop as Model A at three f
     double dpdy_of[2] = {0, 0}, U_of[2] = {0, 0};
     for (FluidModel model : {FluidModel::A, FluidModel::B}) {
       FluidParams fp = grid(-1.0, 0.0, 2.0, H, 40, 8);
-      fp.bottom_excess_pressure = (A * U_target + B * U_target * U_target) * H;
+      fp.boundary[kBottom].excess_pressure = (A * U_target + B * U_target * U_target) * H;
       fp.model = model;
       Fluid fluid;
       fluid.initialize(fp, g);
