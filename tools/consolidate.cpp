@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
             "Equilibrium: at most this fraction of the disks may exceed equilibrium_max_speed (rattlers; counted)", 0, 0.01);
     ps.integer("max_steps", p.equilibrium.max_steps, "-", "Step budget of the relaxation (exceeded: exit 1)", 1);
     ps.integer("history_interval", p.history_interval, "steps", "Steps between rows of /history", 1);
+    ps.real("face_angle_tolerance", p.face_angle_tolerance, "deg",
+            "After the MH stage, warn when the face is further than this from the carve's slope_angle", 0, 90);
     ps.real("checkpoint_minutes", p.checkpoint_minutes, "min (wall)", "Wall time between checkpoints (<out>.checkpoint.h5; 0: none)", 0, 1e6);
     ps.flag("resume", resume, "Continue from <out>.checkpoint.h5 if it exists (same command), else start from --in");
     ps.integer("checkpoint_every_steps", p.checkpoint_every_steps, "steps",
@@ -122,10 +124,11 @@ int main(int argc, char** argv) {
       log_warning(line);
     }
     std::fprintf(stderr,
-                 "consolidate: gravity %.4g m/s^2 reached in %ld steps; crest settlement %.4g m, mean %.4g m; face %.1f deg\n"
+                 "consolidate: gravity %.4g m/s^2 reached in %ld steps; crest settlement %.4g m, mean %.4g m\n"
+                 "  %s\n"
                  "  bonds after: contact %zu (ground) + %zu (zone 1), MH %zu (zone 1); broken during the stage: %zu "
                  "contact, %zu MH\n",
-                 p.target_gravity, rep.steps, rep.crest_settlement, rep.mean_settlement, rep.face_angle,
+                 p.target_gravity, rep.steps, rep.crest_settlement, rep.mean_settlement, face_report_line(rep).c_str(),
                  rep.after.contact_bonds[0], rep.after.contact_bonds[1], rep.after.mh_bonds[1], rep.breaks_contact,
                  rep.breaks_mh);
     if (p.install_mh) {

@@ -190,7 +190,46 @@ ConsolidateReport run_consolidate(DemSystem& sys, const SlopeGeometry& g, const 
   for (std::size_t k = breaks_at_start; k < sys.breaks.size(); ++k)
     (sys.breaks[k].kind == kMhBond ? rep.breaks_mh : rep.breaks_contact)++;
   rep.face_angle = measure_face_angle(ps, g);
+  rep.face_angle_surface_fit = fit_surface_face_angle(ps);
+  rep.target_face_angle = g.params.slope_angle;
+  const CrestToeSurface surface = measure_crest_toe_surface(ps, g);
+  rep.crest_surface = surface.crest;
+  rep.toe_surface = surface.toe;
+  rep.crest_settlement_since_carve = g.carve.crest_surface - surface.crest;  // NaN if not recorded
+  rep.toe_settlement_since_carve = g.carve.toe_surface - surface.toe;
+  // slope_angle is the face wanted after the MH (1000 g) stage (PHYSICS.md 13.4).
+  if (p.install_mh) {
+    const double off_by = std::max(std::fabs(rep.face_angle - rep.target_face_angle),
+                                   std::fabs(rep.face_angle_surface_fit - rep.target_face_angle));
+    if (off_by > p.face_angle_tolerance) {
+      char why[300];
+      if (g.carve.recorded)
+        std::snprintf(why, sizeof why, "carved at %.2f deg with carve_compensation = %s; re-carve with one-d or another angle "
+                      "(docs/models.md, \"Carving\")", g.params.carved_angle(), g.carve.compensation.c_str());
+      else
+        std::snprintf(why, sizeof why, "the carve predates carve_compensation; re-carve (docs/models.md, \"Carving\")");
+      char line[200];
+      std::snprintf(line, sizeof line, "the face after this stage is outside slope_angle %.1f +- %.1f deg (face_angle_tolerance): ",
+                    rep.target_face_angle, p.face_angle_tolerance);
+      log_warning(line + face_report_line(rep) + "; " + why);
+    }
+  }
   return rep;
+}
+
+std::string face_report_line(const ConsolidateReport& r) {
+  char line[400];
+  std::snprintf(line, sizeof line, "face %.1f deg (surface fit %.1f deg), target %.1f deg; crest surface %.4f m, toe %.4f m",
+                r.face_angle, r.face_angle_surface_fit, r.target_face_angle, r.crest_surface, r.toe_surface);
+  std::string out = line;
+  if (std::isnan(r.crest_settlement_since_carve) || std::isnan(r.toe_settlement_since_carve)) {
+    out += " (the carve recorded no surface heights: settlements since the carve unknown)";
+  } else {
+    std::snprintf(line, sizeof line, " (settled %.1f and %.1f mm since the carve)", 1e3 * r.crest_settlement_since_carve,
+                  1e3 * r.toe_settlement_since_carve);
+    out += line;
+  }
+  return out;
 }
 
 void write_consolidate_report(hid_t file, const ConsolidateReport& r) {
@@ -211,6 +250,12 @@ void write_consolidate_report(hid_t file, const ConsolidateReport& r) {
   h5::write_attribute(g, "crest_settlement", r.crest_settlement);
   h5::write_attribute(g, "mean_settlement", r.mean_settlement);
   h5::write_attribute(g, "face_angle", r.face_angle);
+  h5::write_attribute(g, "face_angle_surface_fit", r.face_angle_surface_fit);
+  h5::write_attribute(g, "target_face_angle", r.target_face_angle);
+  h5::write_attribute(g, "crest_surface", r.crest_surface);
+  h5::write_attribute(g, "toe_surface", r.toe_surface);
+  h5::write_attribute(g, "crest_settlement_since_carve", r.crest_settlement_since_carve);
+  h5::write_attribute(g, "toe_settlement_since_carve", r.toe_settlement_since_carve);
   h5::write_attribute(g, "mean_bond_width", r.installed.mean_width);
   h5::write_attribute(g, "mean_q_max", r.installed.mean_q_max);
   h5::write_attribute(g, "mean_compressive_strength", r.installed.mean_compressive_strength);

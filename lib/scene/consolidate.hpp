@@ -34,6 +34,9 @@ struct ConsolidateParams {
   bool install_mh = false;              // set from the input's stage
   EquilibriumCriterion equilibrium;
   long history_interval = 500;          // steps between /history rows
+  // The face after the MH (1000 g) stage is checked against /slope's slope_angle within this
+  // (degrees; a warning outside it; PHYSICS.md 13.4).
+  double face_angle_tolerance = 1.5;
   // Checkpoints (docs/shaking.md, "Checkpoints and resuming"): every checkpoint_minutes of wall
   // time (0: none) and, for tests, whenever the stage's step count passes a multiple of
   // checkpoint_every_steps (0: off); only at a /history row, never after the last ramp chunk or
@@ -53,7 +56,12 @@ struct ConsolidateReport {
   std::size_t breaks_contact = 0, breaks_mh = 0;  // during the stage
   double crest_settlement = 0;   // m, mean downward displacement of the crest surface disks
   double mean_settlement = 0;    // m, of all disks
-  double face_angle = 0;         // degrees, after
+  double face_angle = 0;         // degrees, after (measure_face_angle: d50 columns, carved heights' 20-80 %)
+  double face_angle_surface_fit = 0;  // degrees, after (fit_surface_face_angle: the acceptance check's fit)
+  double target_face_angle = 0;  // degrees, /slope's slope_angle
+  double crest_surface = 0, toe_surface = 0;  // m above the base, after (measure_crest_toe_surface)
+  // m, downward since the carve's relaxation (NaN for a carve file that did not record its surface)
+  double crest_settlement_since_carve = NAN, toe_settlement_since_carve = NAN;
   std::vector<double> h_time, h_gravity, h_ratio, h_speed, h_breaks;
   long steps = 0;
 };
@@ -86,5 +94,8 @@ ZoneBondCounts count_bonds(const DemSystem& sys);
 // Temperature (Eq 10) and hydrostatic pore pressure at a point of the slope.
 std::pair<double, double> slope_bond_environment(const SlopeGeometry& g, const ConsolidateParams& p, double x, double y);
 void write_consolidate_report(hid_t file, const ConsolidateReport& r);
+// One line: the face by both measures against the target, the crest and toe surfaces and their
+// settlements since the carve.
+std::string face_report_line(const ConsolidateReport& r);
 
 }  // namespace mhslide

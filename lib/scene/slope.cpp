@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
@@ -15,7 +16,7 @@ SlopeGeometry make_slope(const SlopeParams& p, double x_left, double x_right) {
   g.params = p;
   g.x_left = x_left;
   g.x_right = x_right;
-  const double run = (p.crest_height - p.toe_height) / std::tan(p.slope_angle * kPi / 180.0);
+  const double run = (p.crest_height - p.toe_height) / std::tan(p.carved_angle() * kPi / 180.0);
   const double x_crest = x_left + p.crest_plateau, x_toe = x_crest + run;
   g.profile = {{x_left, p.crest_height}, {x_crest, p.crest_height}, {x_toe, p.toe_height}, {x_right, p.toe_height}};
   return g;
@@ -24,7 +25,10 @@ SlopeGeometry make_slope(const SlopeParams& p, double x_left, double x_right) {
 void validate(const SlopeParams& p, double box_width) {
   if (!(p.crest_height > p.toe_height)) throw InputError("crest_height must be above toe_height");
   if (!(p.slope_angle > 0 && p.slope_angle < 90)) throw InputError("slope_angle must be in (0, 90) degrees");
-  const double run = (p.crest_height - p.toe_height) / std::tan(p.slope_angle * kPi / 180.0);
+  if (!(p.carved_angle() > 0 && p.carved_angle() < 90))
+    throw InputError("the carve angle " + std::to_string(p.carved_angle()) +
+                     " deg is outside (0, 90): lower slope_angle or choose another carve_compensation");
+  const double run = (p.crest_height - p.toe_height) / std::tan(p.carved_angle() * kPi / 180.0);
   if (p.crest_plateau + run >= box_width)
     throw InputError("crest_plateau plus the slope's horizontal run exceeds the box width: no ground right of the toe");
   if (!(p.mh_bottom_depth > p.mh_top_depth && p.mh_top_depth >= 0))
@@ -50,6 +54,104 @@ double SlopeGeometry::depth_below_surface(Vec2 p) const {
     d = std::min(d, norm(p - q));
   }
   return p.y <= surface_height(p.x) ? d : -d;
+}
+
+CarveCompensation parse_carve_compensation(const std::string& text) {
+  CarveCompensation c;
+  if (text == "off") return c;
+  if (text == "one-d") { c.kind = CarveCompensation::Kind::one_d; return c; }
+  const char* begin = text.c_str();
+  char* end = nullptr;
+  const double angle = std::strtod(begin, &end);
+  if (text.empty() || end == begin || *end != '\0')
+    throw InputError("carve_compensation '" + text + "' is none of off, one-d or an angle in degrees: give one of these "
+                     "(e.g. carve_compensation = one-d)");
+  if (!(angle > 0 && angle < 90))
+    throw InputError("carve_compensation = " + text + ": a carve angle must lie in (0, 90) degrees; give one there, "
+                     "or off or one-d");
+  c.kind = CarveCompensation::Kind::fixed_angle;
+  c.angle = angle;
+  return c;
+}
+
+double submerged_unit_weight(double solid_density, double fluid_density, double porosity, double gravity) {
+  return (solid_density - fluid_density) * (1.0 - porosity) * gravity;
+}
+
+double one_d_settlement_difference(double crest_column, double toe_column, double unit_weight, double constrained_modulus) {
+  // A column of height H under its own weight: strain gamma' z / M at depth z, settlement gamma' H^2 / (2M).
+  return unit_weight * (crest_column * crest_column - toe_column * toe_column) / (2.0 * constrained_modulus);
+}
+
+double one_d_carve_angle(double face_height, double target_angle, double settlement_difference) {
+  const double run = face_height / std::tan(target_angle * kPi / 180.0);
+  return std::atan((face_height + settlement_difference) / run) * 180.0 / kPi;
+}
+
+namespace {
+// Highest disk centre (x, y) of each bin [x0 + k w, x0 + (k+1) w) holding a disk, in x order;
+// surface: the top of the disk (y + r) and the bin's centre as x.
+std::vector<Vec2> column_tops(const ParticleStore& p, double x0, double x1, double w, bool surface) {
+  const long n = std::max(0L, static_cast<long>(std::ceil((x1 - x0) / w)));
+  std::vector<Vec2> top(static_cast<std::size_t>(n), Vec2{0.0, -1e300});
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.x[i] < x0 || p.x[i] >= x1) continue;
+    const long k = std::min(n - 1, static_cast<long>((p.x[i] - x0) / w));
+    const double y = surface ? p.y[i] + p.radius[i] : p.y[i];
+    if (y > top[k].y) top[k] = {surface ? x0 + (k + 0.5) * w : p.x[i], y};
+  }
+  std::vector<Vec2> out;
+  for (const auto& t : top)
+    if (t.y > -1e299) out.push_back(t);
+  return out;
+}
+
+// Least-squares slope dy/dx of the points.
+double fitted_slope(const std::vector<Vec2>& pts) {
+  double mx = 0, my = 0;
+  for (auto q : pts) { mx += q.x; my += q.y; }
+  mx /= pts.size();
+  my /= pts.size();
+  double sxy = 0, sxx = 0;
+  for (auto q : pts) { sxy += (q.x - mx) * (q.y - my); sxx += (q.x - mx) * (q.x - mx); }
+  return sxy / sxx;
+}
+
+// numpy.percentile's default (linear between the order statistics).
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = (v.size() - 1) * q / 100.0;
+  const auto k = static_cast<std::size_t>(pos);
+  return k + 1 < v.size() ? v[k] + (pos - k) * (v[k + 1] - v[k]) : v.back();
+}
+}  // namespace
+
+double fit_surface_face_angle(const ParticleStore& p) {
+  if (p.size() < 4) return 0.0;
+  const double d50 = median_diameter(p);
+  const auto [xmin, xmax] = std::minmax_element(p.x.begin(), p.x.end());
+  // Bins of 2 d50 from the leftmost centre (np.digitize over arange(xmin, xmax + 2d, 2d)).
+  const std::vector<Vec2> tops = column_tops(p, *xmin, *xmax + 2 * d50, 2 * d50, false);
+  std::vector<double> ys;
+  for (auto t : tops) ys.push_back(t.y);
+  if (ys.size() < 4) return 0.0;
+  const double top = percentile(ys, 95), low = percentile(ys, 5);
+  std::vector<Vec2> band;
+  for (auto t : tops)
+    if (t.y > low + 0.2 * (top - low) && t.y < low + 0.8 * (top - low)) band.push_back(t);
+  if (band.size() < 4) return 0.0;
+  return std::atan(std::fabs(fitted_slope(band))) * 180.0 / kPi;
+}
+
+CrestToeSurface measure_crest_toe_surface(const ParticleStore& p, const SlopeGeometry& g) {
+  const double d50 = median_diameter(p);
+  auto mean_top = [&](double a, double b) {
+    const auto tops = column_tops(p, a + 0.25 * (b - a), a + 0.75 * (b - a), d50, true);
+    double s = 0;
+    for (auto t : tops) s += t.y;
+    return tops.empty() ? NAN : s / tops.size();
+  };
+  return {mean_top(g.x_left, g.crest().x), mean_top(g.toe().x, g.x_right)};
 }
 
 double measure_face_angle(const ParticleStore& p, const SlopeGeometry& g) {
@@ -93,7 +195,7 @@ CarveReport carve_slope(DemSystem& sys, const SlopeGeometry& g) {
   // Monitoring: the monitor_count disks nearest A and B; the disk nearest C and D.
   const double d50 = median_diameter(p);
   const Vec2 toe = g.toe(), crest = g.crest();
-  const double th = sp.slope_angle * kPi / 180.0;
+  const double th = sp.carved_angle() * kPi / 180.0;  // the face as carved
   const Vec2 inward{-std::sin(th), -std::cos(th)};
   const double h = crest.y - toe.y;
   auto face_point = [&](double frac) {  // on the face at toe + frac h
@@ -155,6 +257,15 @@ void write_slope(hid_t file, const SlopeGeometry& g) {
   h5::write_attribute(grp, "sea_level", p.sea_level);
   h5::write_attribute(grp, "x_left", g.x_left);
   h5::write_attribute(grp, "x_right", g.x_right);
+  // How the carve anticipated the consolidation's settlement (PHYSICS.md 13.4; docs/models.md).
+  const auto& c = g.carve;
+  h5::write_attribute(grp, "carve_compensation", c.compensation);
+  h5::write_attribute(grp, "carve_angle", p.carved_angle());
+  h5::write_attribute(grp, "carve_settlement_difference", c.settlement_difference);
+  h5::write_attribute(grp, "carve_constrained_modulus", c.constrained_modulus);
+  h5::write_attribute(grp, "carve_submerged_unit_weight", c.submerged_unit_weight);
+  h5::write_attribute(grp, "carved_crest_surface", c.crest_surface);
+  h5::write_attribute(grp, "carved_toe_surface", c.toe_surface);
 }
 
 SlopeGeometry read_slope(const std::string& path) {
@@ -170,7 +281,21 @@ SlopeGeometry read_slope(const std::string& path) {
   p.mh_top_depth = h5::read_double_attribute(grp, "mh_top_depth");
   p.mh_bottom_depth = h5::read_double_attribute(grp, "mh_bottom_depth");
   p.sea_level = h5::read_double_attribute(grp, "sea_level");
-  return make_slope(p, h5::read_double_attribute(grp, "x_left"), h5::read_double_attribute(grp, "x_right"));
+  // Files from before carve_compensation carved at slope_angle and record nothing more.
+  CarveRecord c;
+  if (h5::has_attribute(grp, "carve_compensation")) {
+    c.recorded = true;
+    c.compensation = h5::read_string_attribute(grp, "carve_compensation");
+    p.carve_angle = h5::read_double_attribute(grp, "carve_angle");
+    c.settlement_difference = h5::read_double_attribute(grp, "carve_settlement_difference");
+    c.constrained_modulus = h5::read_double_attribute(grp, "carve_constrained_modulus");
+    c.submerged_unit_weight = h5::read_double_attribute(grp, "carve_submerged_unit_weight");
+    c.crest_surface = h5::read_double_attribute(grp, "carved_crest_surface");
+    c.toe_surface = h5::read_double_attribute(grp, "carved_toe_surface");
+  }
+  SlopeGeometry g = make_slope(p, h5::read_double_attribute(grp, "x_left"), h5::read_double_attribute(grp, "x_right"));
+  g.carve = c;
+  return g;
 }
 
 }  // namespace mhslide

@@ -1,11 +1,13 @@
 // [stage] tests of carve-slope and consolidate on the shared tiny slope.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <vector>
 #include <unordered_map>
 
 #include "contact/bond_state.hpp"
+#include "io/hdf5.hpp"
 #include "io/state_file.hpp"
 #include "scene/bonding.hpp"
 #include "scene/consolidate.hpp"
@@ -101,6 +103,79 @@ TEST_CASE("the consolidated slope stays at rest for 0.05 s without shaking", "[s
   CHECK(frac_within >= 0.999);
   CHECK(worst < 0.1 * d50);
   CHECK(frac_broken < 0.001);
+}
+
+namespace {
+std::string slurp_log(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+}  // namespace
+
+TEST_CASE("carve-slope records carve_compensation, the carve angle and ds in /slope; consolidate reports the face", "[stage]") {
+  const auto dir = tiny_slope_dir();
+  // The tiny case carves with the default (off): at slope_angle, nothing to anticipate.
+  const SlopeGeometry off = read_slope((dir / "carve.h5").string());
+  DemSystem carved;
+  read_state((dir / "carve.h5").string(), carved, {"carve-slope"});
+  const double d50 = median_diameter(carved.particles);
+  CHECK(off.carve.recorded);
+  CHECK(off.carve.compensation == "off");
+  CHECK(off.params.slope_angle == 45.0);
+  CHECK(off.params.carved_angle() == 45.0);
+  CHECK(off.carve.settlement_difference == 0.0);
+  // Surface heights after the relaxation: the tops of the highest disks, within a diameter below the cut.
+  CHECK(std::fabs(off.carve.crest_surface - (0.20 - 0.5 * d50)) < d50);
+  CHECK(std::fabs(off.carve.toe_surface - (0.10 - 0.5 * d50)) < d50);
+
+  // one-d and a fixed angle, carved again from the tiny deposit without the relaxation.
+  auto tmp = scratch("carve-compensation");
+  const std::string common = bin("carve-slope") + " --config " + (dir / "case.toml").string() + " --in " +
+                             (dir / "deposit.h5").string() + " --threads 1 --relax_crossings 0";
+  const std::string one_d = (tmp / "one-d.h5").string(), fixed = (tmp / "fixed.h5").string();
+  REQUIRE(run(common + " --out " + one_d + " --carve_compensation one-d", (tmp / "log.one-d").string()) == 0);
+  const SlopeGeometry g = read_slope(one_d);
+  CHECK(g.carve.compensation == "one-d");
+  CHECK(g.params.slope_angle == 45.0);
+  CHECK(g.carve.constrained_modulus == 2.7e8);  // the default M
+  // gamma' = (2600 - 1000)(1 - n) 9810 with the deposit's porosity n of 0.15-0.30.
+  CHECK(g.carve.submerged_unit_weight > 1600 * 0.70 * 9810);
+  CHECK(g.carve.submerged_unit_weight < 1600 * 0.85 * 9810);
+  const double ds = one_d_settlement_difference(0.20, 0.10, g.carve.submerged_unit_weight, 2.7e8);
+  CHECK(g.carve.settlement_difference == Approx(ds));
+  CHECK(g.params.carved_angle() == Approx(one_d_carve_angle(0.10, 45.0, ds)));
+  CHECK(g.params.carved_angle() > 45.0);
+  // The profile read back is the carved one.
+  CHECK(std::atan(0.10 / (g.toe().x - g.crest().x)) * 180.0 / 3.14159265358979 == Approx(g.params.carved_angle()));
+  CHECK(slurp_log((tmp / "log.one-d").string()).find("ds = gamma'") != std::string::npos);
+  REQUIRE(run(common + " --out " + fixed + " --carve_compensation 47", (tmp / "log.fixed").string()) == 0);
+  const SlopeGeometry f = read_slope(fixed);
+  CHECK(f.carve.compensation == "47");
+  CHECK(f.params.carved_angle() == 47.0);
+  CHECK(f.params.slope_angle == 45.0);
+  CHECK(f.carve.settlement_difference == 0.0);
+
+  // Bad values: exit 2, one line naming the accepted forms, nothing written.
+  for (const char* bad : {"one_d", "95", "steep"}) {
+    const std::string out = (tmp / "bad.h5").string(), log = (tmp / "log.bad").string();
+    CHECK(run(common + " --out " + out + " --carve_compensation " + bad, log) == 2);
+    const std::string text = slurp_log(log);
+    INFO(text);
+    CHECK(text.find("one-d") != std::string::npos);
+    CHECK(std::count(text.begin(), text.end(), '\n') == 1);
+    CHECK_FALSE(std::filesystem::exists(out));
+  }
+
+  // consolidate (the MH stage) reports the face by both fits against the target, and the crest
+  // and toe surfaces with their settlements since the carve (downward, so positive).
+  auto file = h5::open_file((dir / "consolidate.h5").string());
+  auto r = h5::open_group(file, "/results/consolidate");
+  CHECK(h5::read_double_attribute(r, "target_face_angle") == 45.0);
+  CHECK(std::fabs(h5::read_double_attribute(r, "face_angle_surface_fit") - 45.0) < 5.0);
+  CHECK(h5::read_double_attribute(r, "crest_settlement_since_carve") > 0);
+  CHECK(h5::read_double_attribute(r, "crest_settlement_since_carve") < d50);
+  CHECK(std::isfinite(h5::read_double_attribute(r, "toe_settlement_since_carve")));
+  std::filesystem::remove_all(tmp);
 }
 
 TEST_CASE("carve-slope refuses a wrong-stage or truncated input with exit 2 and writes nothing", "[stage]") {

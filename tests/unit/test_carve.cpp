@@ -1,7 +1,11 @@
 // Carving geometry on a large lattice: the face angle of the carved particles, zone depths.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <filesystem>
+#include <unistd.h>
 
+#include "core/error.hpp"
+#include "io/hdf5.hpp"
 #include "scene/slope.hpp"
 
 using namespace mhslide;
@@ -71,4 +75,105 @@ TEST_CASE("carving leaves a 45-degree face and a zone 1 at the layer's depth", "
   CHECK(std::fabs(rep.zone1_bottom_depth - 0.12) < d);
   CHECK(rep.monitor_ids[0].size() == 10);
   CHECK(rep.monitor_ids[3].size() == 1);
+}
+
+// PHYSICS.md 13.4 by hand, for the paper slope (crest column 2.2 m, toe column 1.6 m above the
+// base) at e_2D = 0.27 (n = 0.27/1.27 = 0.212598), 1000 g, M = 2.7e8 Pa:
+//   gamma' = (2600 - 1000)(1 - 0.212598) 9810 = 1600 x 0.787402 x 9810 = 1.235906e7 N/m^3
+//   ds     = 1.235906e7 (2.2^2 - 1.6^2) / (2 x 2.7e8) = 1.235906e7 x 2.28 / 5.4e8 = 0.0521827 m
+//   angle  = atan((0.6 + 0.0521827) / (0.6 / tan 45)) = atan(1.0869711) = 47.3863 deg
+TEST_CASE("carve compensation one-d: gamma', ds and the carve angle against a hand computation", "[unit]") {
+  const double gamma = submerged_unit_weight(2600.0, 1000.0, 0.27 / 1.27, 9810.0);
+  CHECK(gamma == Approx(1.235906e7).epsilon(1e-6));
+  const double ds = one_d_settlement_difference(2.2, 1.6, gamma, 2.7e8);
+  CHECK(ds == Approx(0.0521827).epsilon(1e-5));
+  CHECK(one_d_carve_angle(0.6, 45.0, ds) == Approx(47.3863).epsilon(1e-5));
+  // No settlement difference: the target itself; a 30-degree target with ds = H: atan(2 tan 30).
+  CHECK(one_d_carve_angle(0.6, 45.0, 0.0) == Approx(45.0));
+  CHECK(one_d_carve_angle(0.6, 30.0, 0.6) == Approx(std::atan(2.0 / std::sqrt(3.0)) * 180.0 / 3.14159265358979));
+}
+
+TEST_CASE("carve_compensation parses off, one-d and degrees, and refuses anything else naming the forms", "[unit]") {
+  CHECK(parse_carve_compensation("off").kind == CarveCompensation::Kind::off);
+  CHECK(parse_carve_compensation("one-d").kind == CarveCompensation::Kind::one_d);
+  const auto fixed = parse_carve_compensation("47.5");
+  CHECK(fixed.kind == CarveCompensation::Kind::fixed_angle);
+  CHECK(fixed.angle == 47.5);
+  CHECK(parse_carve_compensation("48").angle == 48.0);
+  for (const char* bad : {"", "one_d", "onED", "47deg", "47.5 ", "0", "90", "-3", "120", "nan", "inf"}) {
+    INFO("carve_compensation = '" << bad << "'");
+    try {
+      parse_carve_compensation(bad);
+      FAIL("accepted");
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      CHECK(msg.find('\n') == std::string::npos);  // one line
+      CHECK(msg.find("one-d") != std::string::npos);  // names the accepted forms
+      CHECK(msg.find("off") != std::string::npos);
+    }
+  }
+}
+
+TEST_CASE("a compensated carve cuts the profile at the carve angle and keeps slope_angle as the target", "[unit]") {
+  SlopeParams sp;  // the paper slope: crest 2.2 m, toe 1.6 m, plateau 1.4 m
+  sp.slope_angle = 45.0;
+  sp.carve_angle = 47.3863;
+  CHECK(sp.carved_angle() == 47.3863);
+  const SlopeGeometry g = make_slope(sp, 0.0, 3.4);
+  const double run = g.toe().x - g.crest().x;
+  CHECK(std::atan(0.6 / run) * 180.0 / 3.14159265358979 == Approx(47.3863));
+  CHECK(g.params.slope_angle == 45.0);
+  sp.carve_angle = 0;  // off
+  CHECK(make_slope(sp, 0.0, 3.4).toe().x - make_slope(sp, 0.0, 3.4).crest().x == Approx(0.6));
+  // A carve angle outside (0, 90) is refused, naming the fix.
+  sp.carve_angle = 95;
+  CHECK_THROWS_AS(validate(sp, 3.4), InputError);
+}
+
+TEST_CASE("the surface fit and the crest/toe surface heights on a carved lattice", "[unit]") {
+  DemSystem sys;
+  const double d = 0.0076;
+  fill_lattice(sys, 1.2, 0.9, d);
+  SlopeParams sp;
+  sp.crest_height = 0.8;
+  sp.toe_height = 0.4;
+  sp.crest_plateau = 0.3;
+  sp.mh_top_depth = 0.05;
+  sp.mh_bottom_depth = 0.12;
+  sp.monitor_a_depth = 0.05;
+  sp.monitor_b_depth = 0.1;
+  sp.carve_angle = 50.0;
+  const SlopeGeometry g = make_slope(sp, 0.0, 1.2);
+  carve_slope(sys, g);
+  // The lattice's face follows the 50-degree cut; the column tops scatter by under a diameter
+  // about it, which over the 0.4 m face is below 1 degree for either fit.
+  CHECK(std::fabs(fit_surface_face_angle(sys.particles) - 50.0) < 1.0);
+  CHECK(std::fabs(measure_face_angle(sys.particles, g) - 50.0) < 1.0);
+  // Surface heights: the top of the highest disk lies within one diameter below the cut.
+  const CrestToeSurface s = measure_crest_toe_surface(sys.particles, g);
+  CHECK(s.crest <= 0.8 + 0.5 * d);
+  CHECK(s.crest > 0.8 - d);
+  CHECK(s.toe <= 0.4 + 0.5 * d);
+  CHECK(s.toe > 0.4 - d);
+}
+
+TEST_CASE("a /slope from before carve_compensation reads as carved at slope_angle, nothing recorded", "[unit]") {
+  const auto path = std::filesystem::temp_directory_path() / ("mhslide-old-slope-" + std::to_string(::getpid()) + ".h5");
+  {
+    auto f = h5::create_file(path.string());
+    auto grp = h5::create_group(f, "/slope");
+    h5::write_2d(grp, "profile", std::vector<double>{0, 2.2, 1.4, 2.2, 1.98, 1.6, 3.4, 1.6}, 2);
+    for (auto [k, v] : std::vector<std::pair<const char*, double>>{{"crest_height", 2.2}, {"toe_height", 1.6},
+                                                                 {"slope_angle", 46.0}, {"crest_plateau", 1.4},
+                                                                 {"mh_top_depth", 0.1}, {"mh_bottom_depth", 0.25},
+                                                                 {"sea_level", 3.2}, {"x_left", 0.0}, {"x_right", 3.4}})
+      h5::write_attribute(grp, k, v);
+  }
+  const SlopeGeometry g = read_slope(path.string());
+  CHECK_FALSE(g.carve.recorded);
+  CHECK(g.carve.compensation == "off");
+  CHECK(g.params.carved_angle() == 46.0);
+  CHECK(std::isnan(g.carve.crest_surface));
+  CHECK(g.toe().x - g.crest().x == Approx(0.6 / std::tan(46.0 * 3.14159265358979 / 180.0)));
+  std::filesystem::remove(path);
 }
