@@ -5,14 +5,27 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <unordered_map>
 
 #include "contact/bond_state.hpp"
 #include "core/checkpoint_clock.hpp"
 #include "core/error.hpp"
 #include "core/progress.hpp"
 #include "io/hdf5.hpp"
+#include "params/parameter_set.hpp"
+#include "scene/bonding.hpp"
 
 namespace mhslide {
+
+void declare_monitoring(ParameterSet& ps, MonitoringParams& m) {
+  ps.real("soil_porosity", m.soil_porosity, "-",
+          "3D porosity at or below which a fluid cell is soil for /history/soil_pressure_* (docs/shaking.md)", 0.0, 1.0);
+  ps.real("monitor_row_length", m.row_length, "m",
+          "Model length of the rows at A's and B's depths (amp_A, amp_B) and of the lock-in profile, from A's x into "
+          "the level ground in front of the toe", 0.0, 1e4);
+  ps.integer("lockin_profile_points", m.profile_points, "-",
+             "Depths of the lock-in profile below the toe over the hold cycles, surface to base (0: none)", 0, 100000);
+}
 
 std::vector<double>& HistoryTable::column(const std::string& name) {
   for (std::size_t k = 0; k < names.size(); ++k)
@@ -44,9 +57,13 @@ const char* const kHistoryNames[] = {
     "excess_pressure_min", "excess_pressure_max", "fluid_mass_residual", "magnus_fraction_above_005",
     "magnus_max_ratio", "energy_kinetic", "energy_elastic", "energy_work_gravity", "energy_work_walls",
     "energy_work_fluid", "energy_dashpot", "energy_friction", "energy_hysteresis", "energy_rolling",
-    "energy_bond_breakage", "energy_local_damping", "energy_residual", "coupling_interval", "particles_removed"};
+    "energy_bond_breakage", "energy_local_damping", "energy_residual", "coupling_interval", "particles_removed",
+    "amp_input", "amp_A", "amp_B", "soil_pressure_p01", "soil_pressure_p50", "soil_pressure_p99",
+    "soil_pressure_amp_p50", "soil_pressure_amp_p99", "soil_cells"};
+// Columns written only with the fluid on (absent without it).
+bool fluid_only_column(const std::string& n) { return n.rfind("soil_", 0) == 0; }
 
-FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling* coupling) {
+FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling* coupling, const MonitoringState& mon) {
   FrameRecord f;
   const auto& p = sys.particles;
   f.time = sys.time;
@@ -64,6 +81,8 @@ FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling*
     f.excess_pressure = fluid->state.p;
     f.velocity = fluid->cell_velocity();
     f.porosity = fluid->state.eps;
+    f.excess_pressure_lowpass = mon.cell_mean;
+    f.excess_pressure_amplitude = mon.cell_amplitude;
   }
   // |F_M|/W of the last fluid step (sys.external keeps it in the disks' order through rebuilds).
   if (coupling && coupling->params.magnus && sys.external.magnus_ratio.size() == p.size()) f.magnus_ratio = sys.external.magnus_ratio;
@@ -73,21 +92,240 @@ FrameRecord make_frame(const DemSystem& sys, const Fluid* fluid, const Coupling*
 // Mean horizontal acceleration of the disks with monitor == tag (A = 1, B = 2): contact force,
 // the coupling's explicit force and its drag toward the fluid, per inertial mass (the disk's, with
 // the pore water that rides with it where the fluid is drained).
-double monitored_acceleration(const DemSystem& sys, int32_t tag) {
+inline double horizontal_acceleration(const DemSystem& sys, std::size_t i, bool ext) {
   const auto& p = sys.particles;
   const auto& e = sys.external;
-  const bool ext = e.enabled && e.fx.size() == p.size();
+  double f = p.fx[i];
+  if (ext) f += e.fx[i] + p.mass[i] * e.drag_rate[i] * (e.ux[i] - p.vx[i]);
+  const double inertia = ext && e.inertia_factor.size() == p.size() ? e.inertia_factor[i] : 1.0;
+  return f * inertia / p.mass[i];
+}
+bool external_forces_on(const DemSystem& sys) { return sys.external.enabled && sys.external.fx.size() == sys.particles.size(); }
+
+double monitored_acceleration(const DemSystem& sys, int32_t tag) {
+  const auto& p = sys.particles;
+  const bool ext = external_forces_on(sys);
   double sum = 0;
   std::size_t n = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.monitor[i] != tag) continue;
-    double f = p.fx[i];
-    if (ext) f += e.fx[i] + p.mass[i] * e.drag_rate[i] * (e.ux[i] - p.vx[i]);
-    const double inertia = ext && e.inertia_factor.size() == p.size() ? e.inertia_factor[i] : 1.0;
-    sum += f * inertia / p.mass[i];
+    sum += horizontal_acceleration(sys, i, ext);
     ++n;
   }
   return n ? sum / static_cast<double>(n) : std::nan("");
+}
+
+// ---- the lock-in monitoring (docs/shaking.md, "Monitoring: A, B, lock-in, soil pore pressure") ----
+
+// Groups of disks by id (MonitoringState::group_ids): their indices, re-found after a rebuild
+// re-sorts the disks (one pass over the disks then, none otherwise).
+class GroupIndex {
+ public:
+  const std::vector<std::size_t>& indices(const DemSystem& sys, const std::vector<uint64_t>& ids) {
+    const auto& p = sys.particles;
+    bool ok = index_.size() == ids.size();
+    for (std::size_t k = 0; ok && k < ids.size(); ++k)
+      ok = index_[k] == kMissing || (index_[k] < p.size() && p.id[index_[k]] == ids[k]);
+    if (ok && removed_seen_ == sys.removed_particles) return index_;
+    std::unordered_map<uint64_t, std::size_t> where;  // id -> index (a disk may sit in two groups)
+    where.reserve(ids.size());
+    for (uint64_t id : ids) where.emplace(id, kMissing);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (auto it = where.find(p.id[i]); it != where.end()) it->second = i;
+    index_.resize(ids.size());
+    for (std::size_t k = 0; k < ids.size(); ++k) index_[k] = where[ids[k]];
+    removed_seen_ = sys.removed_particles;
+    return index_;
+  }
+  static constexpr std::size_t kMissing = static_cast<std::size_t>(-1);
+
+ private:
+  std::vector<std::size_t> index_;
+  uint64_t removed_seen_ = 0;
+};
+
+// Mean horizontal acceleration of each group g in [g0, g1) (NaN for a group with no disk left).
+void group_accelerations(const DemSystem& sys, const MonitoringState& M, GroupIndex& gi, std::size_t g0, std::size_t g1,
+                         double* out) {
+  const auto& idx = gi.indices(sys, M.group_ids);
+  const bool ext = external_forces_on(sys);
+  for (std::size_t g = g0; g < g1; ++g) {
+    double sum = 0;
+    std::size_t n = 0;
+    for (uint64_t k = M.group_start[g]; k < M.group_start[g + 1]; ++k) {
+      if (idx[k] == GroupIndex::kMissing) continue;
+      sum += horizontal_acceleration(sys, idx[k], ext);
+      ++n;
+    }
+    out[g - g0] = n ? sum / static_cast<double>(n) : lockin::kNaN;
+  }
+}
+
+// The rows and the profile's depths (at the run start): the disks whose centres lie within half
+// a median diameter of each height, with x from A's mean x over row_length into the level
+// ground in front of the toe (the slope descends to +x: lib/scene/slope.cpp). Depths below the
+// ground surface there, the mean over d50-wide columns of the highest disk top.
+void build_groups(const DemSystem& sys, const MonitoringParams& mp, bool profile, MonitoringState& M) {
+  const auto& p = sys.particles;
+  double xa = 0, ya = 0, yb = 0;
+  long na = 0, nb = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.monitor[i] == 1) { xa += p.x[i]; ya += p.y[i]; ++na; }
+    if (p.monitor[i] == 2) { yb += p.y[i]; ++nb; }
+  }
+  M.disks_A = na;
+  M.disks_B = nb;
+  M.group_ids.clear();
+  M.group_start.assign(1, 0);
+  auto close_group = [&] { M.group_start.push_back(M.group_ids.size()); };
+  if (na == 0 || p.size() == 0) {
+    log_info("shake-couple: no disks tagged A (monitor 1): amp_A, amp_B and the lock-in profile stay NaN");
+    return;
+  }
+  xa /= static_cast<double>(na);
+  ya /= static_cast<double>(na);
+  if (nb) yb /= static_cast<double>(nb);
+  const double d50 = median_diameter(p);
+  M.line_x0 = xa;
+  M.line_x1 = xa + mp.row_length;
+  const long columns = std::max(1L, static_cast<long>(std::ceil(mp.row_length / d50)));
+  std::vector<double> top(static_cast<std::size_t>(columns), -1e300);
+  double bottom = 1e300;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.x[i] < M.line_x0 || p.x[i] >= M.line_x1) continue;
+    const auto k = std::min(columns - 1, static_cast<long>((p.x[i] - M.line_x0) / d50));
+    top[static_cast<std::size_t>(k)] = std::max(top[static_cast<std::size_t>(k)], p.y[i] + p.radius[i]);
+    bottom = std::min(bottom, p.y[i] - p.radius[i]);
+  }
+  double sum = 0;
+  long n = 0;
+  for (double t : top)
+    if (t > -1e299) { sum += t; ++n; }
+  M.ground_y = n ? sum / static_cast<double>(n) : lockin::kNaN;
+  M.base_y = bottom < 1e299 ? bottom : lockin::kNaN;
+  M.depth_A = M.ground_y - ya;
+  M.depth_B = nb ? M.ground_y - yb : lockin::kNaN;
+  auto add_row = [&](double y) {
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.x[i] >= M.line_x0 && p.x[i] < M.line_x1 && std::fabs(p.y[i] - y) <= 0.5 * d50) M.group_ids.push_back(p.id[i]);
+    close_group();
+  };
+  add_row(ya);
+  if (nb) add_row(yb);
+  else close_group();
+  M.profile_depth.clear();
+  if (profile && mp.profile_points > 0 && std::isfinite(M.ground_y) && std::isfinite(M.base_y)) {
+    const double H = M.ground_y - M.base_y;
+    const long np = mp.profile_points;
+    for (long k = 0; k < np; ++k) {
+      const double z = np == 1 ? 0.5 * H : 0.5 * d50 + (H - d50) * static_cast<double>(k) / static_cast<double>(np - 1);
+      M.profile_depth.push_back(z);
+      add_row(M.ground_y - z);
+    }
+  }
+  char line[300];
+  std::snprintf(line, sizeof line,
+                "shake-couple: A (%ld disks) %.4g m and B (%ld disks) %.4g m below the ground in front of the toe "
+                "(model); rows of %llu and %llu disks over x %.4g..%.4g m; lock-in profile at %zu depths",
+                na, M.depth_A, nb, M.depth_B, (unsigned long long)(M.group_start[1] - M.group_start[0]),
+                (unsigned long long)(M.group_start[2] - M.group_start[1]), M.line_x0, M.line_x1, M.profile_depth.size());
+  log_info(line);
+}
+
+// The amplitude ratio of a channel to the input's (NaN where the input has no amplitude).
+double ratio_to_input(double amplitude, double input_amplitude) {
+  return input_amplitude > 0 ? amplitude / input_amplitude : lockin::kNaN;
+}
+
+// At a /history row: the rows' and the profile's samples; closes their windows as they end.
+void sample_disk_groups(const DemSystem& sys, double input_acc, MonitoringState& M, GroupIndex& gi) {
+  const double t = sys.time;
+  const std::size_t groups = M.group_start.size() - 1;
+  auto& R = M.rows;
+  if (lockin::ends_before(R, t)) {
+    const auto s = lockin::solve(R);
+    M.amp_input = lockin::fit(R, s, 0).amplitude;
+    M.amp_A = ratio_to_input(lockin::fit(R, s, 1).amplitude, M.amp_input);
+    M.amp_B = ratio_to_input(lockin::fit(R, s, 2).amplitude, M.amp_input);
+    lockin::next_window(R, t);
+  }
+  double y[3] = {input_acc, lockin::kNaN, lockin::kNaN};
+  if (groups >= 2) group_accelerations(sys, M, gi, 0, 2, y + 1);
+  lockin::add_sample(R, t, y);
+  auto& P = M.profile;
+  if (M.profile_depth.empty() || P.length <= 0 || M.profile_done) return;
+  if (lockin::ends_before(P, t)) {
+    if (P.window == 0) {  // the hold cycles are over
+      const auto s = lockin::solve(P);
+      M.profile_input_amplitude = lockin::fit(P, s, 0).amplitude;
+      M.profile_ratio.clear();
+      M.profile_amplitude.clear();
+      for (std::size_t k = 0; k < M.profile_depth.size(); ++k) {
+        const double a = lockin::fit(P, s, k + 1).amplitude;
+        M.profile_amplitude.push_back(a);
+        M.profile_ratio.push_back(ratio_to_input(a, M.profile_input_amplitude));
+      }
+      M.profile_done = true;
+      return;
+    }
+    lockin::next_window(P, t);
+  }
+  if (P.window != 0) return;
+  std::vector<double> v(1 + M.profile_depth.size());
+  v[0] = input_acc;
+  group_accelerations(sys, M, gi, 2, groups, v.data() + 1);
+  lockin::add_sample(P, t, v.data());
+}
+
+// After a fluid step: every cell's p' (flag: soil at this sample); closes the period as it ends.
+void sample_cells(const FluidState& st, double t, double soil_porosity, MonitoringState& M, std::vector<uint8_t>& soil) {
+  auto& C = M.cells;
+  const std::size_t n = st.p.size();
+  if (C.channels() != n) return;  // a grid of another size (never: the grid is fixed for the run)
+  if (lockin::ends_before(C, t)) {
+    const auto s = lockin::solve(C);
+    std::vector<double> means, amps;
+    for (std::size_t c = 0; c < n; ++c) {
+      const auto f = lockin::fit(C, s, c);
+      M.cell_mean[c] = f.mean;
+      M.cell_amplitude[c] = f.amplitude;
+      if (s.valid && C.flag[c]) { means.push_back(f.mean); amps.push_back(f.amplitude); }
+    }
+    if (s.valid) {
+      M.soil_cells = static_cast<double>(means.size());
+      M.soil_p01 = lockin::percentile(means, 1);
+      M.soil_p50 = lockin::percentile(means, 50);
+      M.soil_p99 = lockin::percentile(means, 99);
+      M.soil_amp_p50 = lockin::percentile(amps, 50);
+      M.soil_amp_p99 = lockin::percentile(amps, 99);
+    } else {
+      M.soil_cells = M.soil_p01 = M.soil_p50 = M.soil_p99 = M.soil_amp_p50 = M.soil_amp_p99 = lockin::kNaN;
+    }
+    lockin::next_window(C, t);
+  }
+  soil.resize(n);
+  for (std::size_t c = 0; c < n; ++c) soil[c] = st.eps[c] <= soil_porosity ? 1 : 0;
+  lockin::add_sample(C, t, st.p.data(), soil.data());
+}
+
+// At the run start (not on a resume): groups and accumulators; windows on the input's clock.
+void start_monitoring(const DemSystem& sys, const Fluid* fluid, const CoupledRunParams& p, double N, MonitoringState& M) {
+  M = MonitoringState{};
+  M.started = true;
+  const double f = p.shaking.frequency * N, T = 1.0 / f, t0 = p.shaking.start_time / N;
+  // The profile over the sine's hold cycles (none for a record: it has no hold).
+  const bool profile = p.shaking.enabled && p.shaking.record.empty() && p.shaking.hold_cycles > 0;
+  build_groups(sys, p.monitoring, profile, M);
+  lockin::start(M.rows, f, t0, T, 3, false, sys.time);
+  if (profile && !M.profile_depth.empty())
+    lockin::start(M.profile, f, t0 + p.shaking.ramp_up_cycles * T, p.shaking.hold_cycles * T, 1 + M.profile_depth.size(),
+                  false, sys.time);
+  if (fluid) {
+    const std::size_t n = fluid->state.p.size();
+    lockin::start(M.cells, f, t0, T, n, true, sys.time);
+    M.cell_mean.assign(n, lockin::kNaN);
+    M.cell_amplitude.assign(n, lockin::kNaN);
+  }
 }
 
 uint64_t count_bonds(const DemSystem& sys, int32_t kind) { return sys.intact_bonds(kind); }
@@ -147,6 +385,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
     for (const char* name : kHistoryNames) {
       const std::string n = name;
       if (!p.energy_ledger && n.rfind("energy_", 0) == 0 && n != "energy_kinetic") continue;  // not booked
+      if (!fluid && fluid_only_column(n)) continue;  // no soil pressure without the fluid
       rep.history.column(name);
     }
     L.steps_total = static_cast<uint64_t>(std::llround(p.duration / N / dt));
@@ -170,6 +409,19 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       fluid->state.eps_old = fluid->state.eps;  // start from rest: no porosity change yet
       coupling->fluid_forces_on_particles(sys, *fluid);
     }
+    start_monitoring(sys, fluid, p, N, rep.monitoring);
+  }
+  if (resume && !rep.monitoring.started) {
+    // A checkpoint of a shake-couple before the lock-in monitoring: it starts here, its columns
+    // NaN for the rows before.
+    log_info("shake-couple: the checkpoint has no lock-in monitoring state; it starts at the resume time");
+    start_monitoring(sys, fluid, p, N, rep.monitoring);
+    const std::size_t rows = rep.history.rows();
+    for (const char* name : kHistoryNames) {
+      const std::string n = name;
+      if ((!fluid && fluid_only_column(n)) || rep.history.find(n)) continue;
+      if (n == "amp_input" || n == "amp_A" || n == "amp_B" || fluid_only_column(n)) rep.history.column(n).assign(rows, lockin::kNaN);
+    }
   }
   rep.coupling_interval = L.coupling_interval;
   if (fluid) {
@@ -188,7 +440,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
   if (!resume) {
     // frames already behind the stage clock (a continued shake-couple) are not repeated
     while (L.next_frame < frame_model_times.size() && frame_model_times[L.next_frame] < sys.time + 0.5 * dt) ++L.next_frame;
-    rep.frames.push_back(make_frame(sys, fluid, coupling));
+    rep.frames.push_back(make_frame(sys, fluid, coupling, rep.monitoring));
   }
   const double proto_total = static_cast<double>(L.steps_total) * dt * N;
   const double t_run0 = sys.time - static_cast<double>(L.steps_done) * dt;
@@ -206,6 +458,8 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
     return n;
   };
   IntactBondCounter intact_bonds(sys);
+  GroupIndex monitor_groups;
+  std::vector<uint8_t> soil_flags;
   double max_term = 0;
   while (L.steps_done < L.steps_total) {
     if (motion.enabled()) {
@@ -218,6 +472,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
     StepMeasures m = sys.advance(1, record);
     ++L.steps_done;
     ++L.steps_since_fluid;
+    const uint64_t fluid_steps_before = L.fluid_steps;
     if (fluid && L.steps_since_fluid >= static_cast<uint64_t>(L.coupling_interval)) {
       const auto tf = std::chrono::steady_clock::now();
       coupling->map_particles_to_fluid(sys, *fluid);
@@ -240,6 +495,9 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
         log_warning("the fluid's advective CFL limit is below the fluid step; lower coupling_interval or max_fluid_step");
       fluid_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - tf).count();
     }
+    // The soil cells' p', once per fluid step (docs/shaking.md, "Monitoring: A, B, lock-in, soil pore pressure").
+    if (fluid && L.fluid_steps != fluid_steps_before)
+      sample_cells(fluid->state, sys.time, p.monitoring.soil_porosity, rep.monitoring, soil_flags);
     if (record) {
       auto& H = rep.history;
       const double t = sys.time;
@@ -308,6 +566,21 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       }
       H.column("coupling_interval").push_back(static_cast<double>(fluid ? L.coupling_interval : 0));
       H.column("particles_removed").push_back(static_cast<double>(sys.removed_particles));
+      {
+        auto& M = rep.monitoring;
+        sample_disk_groups(sys, motion.acceleration(t), M, monitor_groups);
+        H.column("amp_input").push_back(M.amp_input);
+        H.column("amp_A").push_back(M.amp_A);
+        H.column("amp_B").push_back(M.amp_B);
+        if (fluid) {
+          H.column("soil_pressure_p01").push_back(M.soil_p01);
+          H.column("soil_pressure_p50").push_back(M.soil_p50);
+          H.column("soil_pressure_p99").push_back(M.soil_p99);
+          H.column("soil_pressure_amp_p50").push_back(M.soil_amp_p50);
+          H.column("soil_pressure_amp_p99").push_back(M.soil_amp_p99);
+          H.column("soil_cells").push_back(M.soil_cells);
+        }
+      }
       while (L.next_history_time <= sys.time + 0.5 * dt)
         L.next_history_time += motion.active(sys.time) ? p.history_interval_shaking : p.history_interval;
       char extra[200];
@@ -318,7 +591,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       prog.update((sys.time - t_run0) * N, extra);
     }
     while (L.next_frame < frame_model_times.size() && sys.time >= frame_model_times[L.next_frame] - 0.5 * dt) {
-      rep.frames.push_back(make_frame(sys, fluid, coupling));
+      rep.frames.push_back(make_frame(sys, fluid, coupling, rep.monitoring));
       ++L.next_frame;
     }
     // Checkpoint at a fluid-step boundary, where the loop's state is smallest.
@@ -334,7 +607,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
     }
   }
   (void)t_end;
-  if (rep.frames.empty() || rep.frames.back().time != sys.time) rep.frames.push_back(make_frame(sys, fluid, coupling));
+  if (rep.frames.empty() || rep.frames.back().time != sys.time) rep.frames.push_back(make_frame(sys, fluid, coupling, rep.monitoring));
   rep.steps = static_cast<long>(L.steps_done);
   rep.fluid_steps = static_cast<long>(L.fluid_steps);
   rep.coupling_interval = L.coupling_interval;
@@ -373,6 +646,10 @@ void write_frame(hid_t file, std::size_t k, const FrameRecord& f, const Fluid* f
     const std::size_t nx = static_cast<std::size_t>(fluid->state.nx);
     h5::write_2d(g, "fluid/excess_pressure", f.excess_pressure, nx);
     h5::write_2d(g, "fluid/porosity", f.porosity, nx);
+    if (f.excess_pressure_lowpass.size() == f.porosity.size()) {
+      h5::write_2d(g, "fluid/excess_pressure_lowpass", f.excess_pressure_lowpass, nx);
+      h5::write_2d(g, "fluid/excess_pressure_amplitude", f.excess_pressure_amplitude, nx);
+    }
     // (ny, nx, 2): stored 3D so the grid shape is kept.
     const hsize_t dims[3] = {static_cast<hsize_t>(fluid->state.ny), static_cast<hsize_t>(nx), 2};
     h5::Handle space(H5Screate_simple(3, dims, nullptr), H5Sclose);
@@ -403,6 +680,10 @@ FrameRecord read_frame(hid_t file, const std::string& name) {
   if (h5::exists(g, "fluid/excess_pressure")) {
     f.excess_pressure = h5::read_2d<double>(g, "fluid/excess_pressure").data;
     f.porosity = h5::read_2d<double>(g, "fluid/porosity").data;
+    if (h5::exists(g, "fluid/excess_pressure_lowpass")) {
+      f.excess_pressure_lowpass = h5::read_2d<double>(g, "fluid/excess_pressure_lowpass").data;
+      f.excess_pressure_amplitude = h5::read_2d<double>(g, "fluid/excess_pressure_amplitude").data;
+    }
     h5::Handle ds(H5Dopen2(g, "fluid/velocity", H5P_DEFAULT), H5Dclose);
     f.velocity.resize(2 * f.porosity.size());
     H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.velocity.data());
@@ -416,6 +697,44 @@ void write_coupled_output(hid_t file, const CoupledRunReport& r, const Fluid* fl
   const auto& H = r.history;
   for (std::size_t k = 0; k < H.names.size(); ++k) h5::write_1d(file, "/history/" + H.names[k], H.columns[k]);
   for (std::size_t k = 0; k < r.frames.size(); ++k) write_frame(file, k, r.frames[k], fluid);
+  {
+    // Where A, B and the rows were, and the lock-in profile once the hold cycles are over.
+    const auto& M = r.monitoring;
+    auto g = h5::create_group(file, "/results/shake-couple");
+    h5::write_attribute(g, "monitor_A_disks", static_cast<int64_t>(M.disks_A));
+    h5::write_attribute(g, "monitor_B_disks", static_cast<int64_t>(M.disks_B));
+    h5::write_attribute(g, "monitor_A_depth", M.depth_A);
+    h5::write_attribute(g, "monitor_B_depth", M.depth_B);
+    const auto row_disks = [&](std::size_t k) {
+      return static_cast<int64_t>(M.group_start.size() > k + 1 ? M.group_start[k + 1] - M.group_start[k] : 0);
+    };
+    h5::write_attribute(g, "row_A_disks", row_disks(0));
+    h5::write_attribute(g, "row_B_disks", row_disks(1));
+    h5::write_attribute(g, "row_x0", M.line_x0);
+    h5::write_attribute(g, "row_x1", M.line_x1);
+    h5::write_attribute(g, "ground_y", M.ground_y);
+    h5::write_attribute(g, "lockin_frequency", M.rows.frequency);
+    if (M.profile_done && M.profile_ratio.size() == M.profile_depth.size() && !M.profile_depth.empty()) {
+      std::vector<double> table;
+      std::vector<int64_t> disks;
+      for (std::size_t k = 0; k < M.profile_depth.size(); ++k) {
+        table.push_back(M.profile_depth[k]);
+        table.push_back(M.profile_ratio[k]);
+        disks.push_back(row_disks(k + 2));
+      }
+      h5::write_2d(g, "lockin_profile", table, 2);
+      h5::write_1d(g, "lockin_profile_amplitude", M.profile_amplitude);
+      std::vector<int32_t> counts(disks.begin(), disks.end());
+      h5::write_1d(g, "lockin_profile_disks", counts);
+      h5::Handle ds = h5::open_object(g, "lockin_profile");
+      h5::write_attribute(ds, "columns", "depth below the ground in front of the toe (m, model), amplitude over the input's");
+      h5::write_attribute(ds, "window_start", M.profile.start);
+      h5::write_attribute(ds, "window_end", M.profile.start + M.profile.length);
+      h5::write_attribute(ds, "input_amplitude", M.profile_input_amplitude);
+      h5::write_attribute(ds, "frequency", M.profile.frequency);
+      h5::write_attribute(ds, "column_height", M.ground_y - M.base_y);
+    }
+  }
   if (fluid) {
     const auto& s = fluid->state;
     auto g = h5::create_group(file, "/fluid");
@@ -473,6 +792,98 @@ std::vector<std::pair<std::string, std::vector<double>*>> fluid_state_fields(Flu
 }
 }  // namespace
 
+namespace {
+// The lock-in monitoring's state in /checkpoint/monitoring, every number as it is (so a resumed run
+// continues bit for bit).
+void write_accumulator(hid_t parent, const std::string& name, const lockin::Accumulator& a) {
+  auto g = h5::create_group(parent, name);
+  h5::write_attribute(g, "frequency", a.frequency);
+  h5::write_attribute(g, "start", a.start);
+  h5::write_attribute(g, "length", a.length);
+  h5::write_int_attribute(g, "window", a.window);
+  h5::write_uint_attribute(g, "complete", a.complete ? 1 : 0);
+  h5::write_uint_attribute(g, "samples", a.samples);
+  h5::write_1d(g, "basis", std::vector<double>(a.basis.begin(), a.basis.end()));
+  h5::write_uint_attribute(g, "channels", a.channels());
+  if (!a.channel_sums.empty()) h5::write_1d(g, "channel_sums", a.channel_sums);
+  h5::write_uint_attribute(g, "flags", a.flag.size());
+  if (!a.flag.empty()) h5::write_1d(g, "flag", a.flag);
+}
+
+void read_accumulator(hid_t parent, const std::string& name, lockin::Accumulator& a, const std::string& path) {
+  auto g = h5::open_group(parent, name);
+  a.frequency = h5::read_double_attribute(g, "frequency");
+  a.start = h5::read_double_attribute(g, "start");
+  a.length = h5::read_double_attribute(g, "length");
+  a.window = h5::read_int_attribute(g, "window");
+  a.complete = h5::read_uint_attribute(g, "complete") != 0;
+  a.samples = h5::read_uint_attribute(g, "samples");
+  const auto basis = h5::read_1d<double>(g, "basis");
+  if (basis.size() != a.basis.size())
+    throw InputError(path + ": /checkpoint/monitoring/" + name + "/basis has the wrong length; delete the checkpoint");
+  std::copy(basis.begin(), basis.end(), a.basis.begin());
+  const uint64_t channels = h5::read_uint_attribute(g, "channels"), flags = h5::read_uint_attribute(g, "flags");
+  a.channel_sums = channels ? h5::read_1d<double>(g, "channel_sums") : std::vector<double>{};
+  a.flag = flags ? h5::read_1d<uint8_t>(g, "flag") : std::vector<uint8_t>{};
+  if (a.channel_sums.size() != channels * lockin::kTerms || a.flag.size() != flags)
+    throw InputError(path + ": /checkpoint/monitoring/" + name + " is inconsistent; delete the checkpoint");
+}
+
+// The held scalars, in this order.
+std::vector<double*> monitoring_scalars(MonitoringState& M) {
+  return {&M.ground_y, &M.base_y,   &M.line_x0,  &M.line_x1,  &M.depth_A,      &M.depth_B,      &M.amp_input,
+          &M.amp_A,    &M.amp_B,    &M.soil_p01, &M.soil_p50, &M.soil_p99,     &M.soil_amp_p50, &M.soil_amp_p99,
+          &M.soil_cells, &M.profile_input_amplitude};
+}
+std::vector<std::pair<std::string, std::vector<double>*>> monitoring_vectors(MonitoringState& M) {
+  return {{"profile_depth", &M.profile_depth}, {"cell_mean", &M.cell_mean}, {"cell_amplitude", &M.cell_amplitude},
+          {"profile_ratio", &M.profile_ratio}, {"profile_amplitude", &M.profile_amplitude}};
+}
+
+void write_monitoring(hid_t parent, const MonitoringState& state) {
+  auto& M = const_cast<MonitoringState&>(state);  // the accessors above serve reading too
+  auto g = h5::create_group(parent, "monitoring");
+  h5::write_uint_attribute(g, "started", M.started ? 1 : 0);
+  h5::write_uint_attribute(g, "profile_done", M.profile_done ? 1 : 0);
+  h5::write_int_attribute(g, "disks_A", M.disks_A);
+  h5::write_int_attribute(g, "disks_B", M.disks_B);
+  std::vector<double> scalars;
+  for (double* v : monitoring_scalars(M)) scalars.push_back(*v);
+  h5::write_1d(g, "scalars", scalars);
+  if (!M.group_ids.empty()) h5::write_1d(g, "group_ids", M.group_ids);
+  if (!M.group_start.empty()) h5::write_1d(g, "group_start", M.group_start);
+  for (const auto& [name, v] : monitoring_vectors(M))
+    if (!v->empty()) h5::write_1d(g, name, *v);
+  write_accumulator(g, "rows", M.rows);
+  write_accumulator(g, "cells", M.cells);
+  write_accumulator(g, "profile", M.profile);
+}
+
+void read_monitoring(hid_t parent, MonitoringState& M, const std::string& path) {
+  M = MonitoringState{};
+  if (!h5::exists(parent, "monitoring")) return;  // an older checkpoint: started stays false
+  auto g = h5::open_group(parent, "monitoring");
+  M.started = h5::read_uint_attribute(g, "started") != 0;
+  M.profile_done = h5::read_uint_attribute(g, "profile_done") != 0;
+  M.disks_A = h5::read_int_attribute(g, "disks_A");
+  M.disks_B = h5::read_int_attribute(g, "disks_B");
+  const auto scalars = h5::read_1d<double>(g, "scalars");
+  auto targets = monitoring_scalars(M);
+  if (scalars.size() != targets.size())
+    throw InputError(path + ": /checkpoint/monitoring/scalars has the wrong length; delete the checkpoint");
+  for (std::size_t k = 0; k < targets.size(); ++k) *targets[k] = scalars[k];
+  if (h5::exists(g, "group_ids")) M.group_ids = h5::read_1d<uint64_t>(g, "group_ids");
+  if (h5::exists(g, "group_start")) M.group_start = h5::read_1d<uint64_t>(g, "group_start");
+  if (M.started && (M.group_start.empty() || M.group_start.back() != M.group_ids.size()))
+    throw InputError(path + ": /checkpoint/monitoring/group_start is inconsistent; delete the checkpoint");
+  for (const auto& [name, v] : monitoring_vectors(M))
+    if (h5::exists(g, name)) *v = h5::read_1d<double>(g, name);
+  read_accumulator(g, "rows", M.rows, path);
+  read_accumulator(g, "cells", M.cells, path);
+  read_accumulator(g, "profile", M.profile, path);
+}
+}  // namespace
+
 void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSystem& sys, const Fluid* fluid,
                              const std::string& fingerprint) {
   auto g = h5::create_group(file, "/checkpoint");
@@ -493,6 +904,7 @@ void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSys
   h5::write_attribute(g, "energy_residual_max_relative", r.energy_residual_max_relative);
   h5::write_1d(g, "monitor_ids", L.monitor_ids);
   h5::write_1d(g, "monitor_origin", L.monitor_origin);
+  write_monitoring(g, r.monitoring);
   const auto& E = sys.energy;
   h5::write_1d(g, "energy_ledger", std::vector<double>{E.work_gravity, E.work_walls, E.work_external, E.dashpot, E.friction,
                                                        E.hysteresis, E.rolling, E.bond_breakage, E.local_damping});
@@ -545,6 +957,7 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
   rep.energy_residual_max_relative = h5::read_double_attribute(g, "energy_residual_max_relative");
   L.monitor_ids = h5::read_1d<uint64_t>(g, "monitor_ids");
   L.monitor_origin = h5::read_1d<double>(g, "monitor_origin");
+  read_monitoring(g, rep.monitoring, path);
   const auto e = h5::read_1d<double>(g, "energy_ledger");
   if (e.size() != 9) throw InputError(path + ": /checkpoint/energy_ledger has the wrong length; delete the checkpoint");
   auto& E = sys.energy;

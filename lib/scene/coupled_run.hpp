@@ -14,9 +14,27 @@
 #include "coupling/coupling.hpp"
 #include "fluid/fluid.hpp"
 #include "integrate/dem_system.hpp"
+#include "scene/lockin.hpp"
 #include "walls/base_motion.hpp"
 
 namespace mhslide {
+
+class ParameterSet;
+
+// The monitoring beyond the study's tagged disks (docs/shaking.md, "Monitoring: A, B, lock-in,
+// soil pore pressure"; PHYSICS.md 13.1-13.3).
+struct MonitoringParams {
+  // 3D porosity at or below which a fluid cell counts as soil (ground) for the soil_pressure_*
+  // columns; the packed slope sits near 0.40, a cell about three quarters full of it near 0.60.
+  double soil_porosity = 0.60;
+  // m (model): the rows at the depths of A and B, and the lock-in profile's depths, take the disks
+  // from A's x this far into the level ground in front of the toe (0.2 m: 200 m prototype, about
+  // two shear wavelengths at 3 Hz).
+  double row_length = 0.2;
+  long profile_points = 16;  // depths of the lock-in profile, from just below the surface to the base
+};
+// Declares the keys above (soil_porosity, monitor_row_length, lockin_profile_points).
+void declare_monitoring(ParameterSet& ps, MonitoringParams& m);
 
 struct CoupledRunParams {
   double duration = 2.0;          // s, prototype (model s = duration / scale_N)
@@ -48,6 +66,7 @@ struct CoupledRunParams {
   double stop_at = 0.0;
   double face_angle_before = 0;   // degrees, measured by the caller at the start (reported)
   std::string fingerprint;        // identifies the inputs and options; a checkpoint must match it
+  MonitoringParams monitoring;
 };
 
 // One snapshot (ARCHITECTURE.md /frames/<k>).
@@ -59,6 +78,8 @@ struct FrameRecord {
   std::vector<double> magnus_ratio;               // |F_M|/W per disk (empty when Magnus is off)
   std::vector<int32_t> bond_i, bond_j, bond_kind;  // intact bonds, indices into this frame
   std::vector<double> excess_pressure, velocity, porosity;  // (ny, nx), (ny, nx, 2), (ny, nx)
+  // (ny, nx): the last complete input period's per-cell mean of p' and 3 Hz amplitude (NaN before)
+  std::vector<double> excess_pressure_lowpass, excess_pressure_amplitude;
 };
 
 // Named time series, written as /history/<name>; time first.
@@ -86,6 +107,32 @@ struct CoupledLoopState {
   std::vector<double> monitor_origin;   // their (x, y) at the stage start
 };
 
+// The lock-in monitoring's own state (the checkpoint's /checkpoint/monitoring): the disk groups, the
+// accumulators of the window being summed and the last results, held between updates.
+struct MonitoringState {
+  bool started = false;
+  // Disk groups by id, fixed at the run start: row A, row B, then each depth of the profile.
+  std::vector<uint64_t> group_ids;
+  std::vector<uint64_t> group_start;  // group g holds group_ids[group_start[g] .. group_start[g + 1])
+  std::vector<double> profile_depth;  // m (model) below the ground surface in front of the toe
+  double ground_y = lockin::kNaN;     // m: that surface (mean top of the disks of each d50 column)
+  double base_y = lockin::kNaN;       // m: the lowest disk bottom under the rows
+  double line_x0 = lockin::kNaN, line_x1 = lockin::kNaN;  // m: the rows' x range
+  double depth_A = lockin::kNaN, depth_B = lockin::kNaN;  // m: the A (B) disks' mean depth below ground_y
+  long disks_A = 0, disks_B = 0;
+  lockin::Accumulator rows;     // one input period; channels: the input, row A, row B (at /history rows)
+  lockin::Accumulator cells;    // one input period; channels: the fluid cells (at fluid steps; flag: soil throughout)
+  lockin::Accumulator profile;  // the hold cycles (window 0); channels: the input, then each depth
+  // Results of the last complete window (NaN before).
+  double amp_input = lockin::kNaN, amp_A = lockin::kNaN, amp_B = lockin::kNaN;
+  double soil_p01 = lockin::kNaN, soil_p50 = lockin::kNaN, soil_p99 = lockin::kNaN;
+  double soil_amp_p50 = lockin::kNaN, soil_amp_p99 = lockin::kNaN, soil_cells = lockin::kNaN;
+  std::vector<double> cell_mean, cell_amplitude;  // per fluid cell
+  bool profile_done = false;
+  double profile_input_amplitude = lockin::kNaN;  // m/s^2
+  std::vector<double> profile_ratio, profile_amplitude;
+};
+
 struct CoupledRunReport {
   long steps = 0, fluid_steps = 0, coupling_interval = 0;
   double fluid_seconds = 0, total_seconds = 0;
@@ -93,6 +140,7 @@ struct CoupledRunReport {
   HistoryTable history;
   std::vector<FrameRecord> frames;
   CoupledLoopState loop;
+  MonitoringState monitoring;
   double energy_residual_max_relative = 0;  // max |residual| / max |term| over the run
 };
 
