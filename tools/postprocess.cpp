@@ -44,6 +44,12 @@ int main(int argc, char** argv) {
             "Further state files whose maximum particle speed joins Fig 11 (comma list; shake-couple outputs)");
     ps.text("labels", labels, "Legend labels of Fig 11: the input's, then each --compare file's (comma list; "
                               "default: the file names)");
+    ps.choice("pressure_map", o.pressure_map,
+              "Fig 9's pressure panel: the unfiltered excess pore pressure, its one-period low-pass, or its 3 Hz amplitude "
+              "(shake-couple frames)", {"unfiltered", "lowpass", "amplitude"});
+    ps.real("reference_shear_speed", o.reference_shear_speed, "m/s",
+            "Shear-wave speed V_s of the lock-in profile's 1-D reference 2 e^(-xi k H)|cos kz| (0: not drawn)", 0, 1e6);
+    ps.real("reference_damping_ratio", o.reference_damping_ratio, "-", "Damping ratio xi of that reference", 0, 1);
   };
   auto body = [&](ToolContext& ctx) {
     o.out = ctx.out_path;

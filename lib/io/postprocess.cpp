@@ -330,6 +330,18 @@ Input read_input(const std::string& path) {
     b.stage_start = stage_start_of(b.time, t_lo, in.time, counted);
   }
   in.biaxial = h5::exists(f, "/results/saturations");
+  if (h5::exists(f, "/results/shake-couple/lockin_profile")) {
+    const auto m = h5::read_2d<double>(f, "/results/shake-couple/lockin_profile");
+    if (m.cols != 2)
+      throw InputError(path + ": /results/shake-couple/lockin_profile is not (n, 2) (docs/state-format.md)");
+    for (std::size_t r = 0; r < m.rows; ++r) {
+      in.lockin_depth.push_back(m(r, 0));
+      in.lockin_ratio.push_back(m(r, 1));
+    }
+    h5::Handle ds = h5::open_object(f, "/results/shake-couple/lockin_profile");
+    if (h5::has_attribute(ds, "frequency")) in.lockin_frequency = h5::read_double_attribute(ds, "frequency");
+    if (h5::has_attribute(ds, "column_height")) in.lockin_column_height = h5::read_double_attribute(ds, "column_height");
+  }
   return in;
 }
 
@@ -443,6 +455,13 @@ void read_fluid(hid_t f, const std::string& fp, const Grid& grid, Snapshot& snap
     else snap.velocity.clear();
   }
   if (snap.velocity.empty()) notes.push_back("fluid: no velocity (ny, nx, 2) with the fields; arrows not drawn");
+  for (auto [name, field] : {std::pair{"excess_pressure_lowpass", &snap.excess_pressure_lowpass},
+                             std::pair{"excess_pressure_amplitude", &snap.excess_pressure_amplitude}}) {
+    if (!h5::exists(f, fp + name)) continue;
+    *field = read_flat(f, fp + name, dims);
+    if (field->size() == cells) snap.fluid_sets.push_back(name);
+    else field->clear();
+  }
   snap.has_fluid = true;
 }
 
@@ -578,6 +597,89 @@ void fig08_displacements(const History& h, const Scale& s, Output& out) {
   render(out, "fig08_displacements", p);
 }
 
+void seismic_monitoring(const History& h, const Scale& s, Output& out) {
+  const auto t = proto_time(h, s);
+  if (t.empty() || (!h.find("amp_A") && !h.find("soil_pressure_p50"))) return;  // not a shake-couple with the lock-in monitoring
+  Table tab;
+  tab.add("time_model_s", *h.find("time"));
+  tab.add("time_proto_s", t);
+  Multiplot m;
+  m.png = "seismic.png";
+  m.title = "Lock-in monitoring, updated once per input period (docs/shaking.md)";
+  struct Panel {
+    const char* title;
+    const char* ylabel;
+    double factor;
+    std::vector<std::pair<std::string, std::string>> columns;  // name, legend
+  };
+  const std::vector<Panel> panels = {
+      {"amplification: lock-in amplitude of the rows at A and B over the input's", "amplitude / input's [-]", 1.0,
+       {{"amp_A", "row at A's depth"}, {"amp_B", "row at B's depth"}}},
+      {"soil excess pore pressure, one-period mean: percentiles over the soil cells", "p' [kPa]", kKPa,
+       {{"soil_pressure_p01", "p1"}, {"soil_pressure_p50", "p50"}, {"soil_pressure_p99", "p99"}}},
+      {"soil excess pore pressure: 3 Hz amplitude over each period", "amplitude [kPa]", kKPa,
+       {{"soil_pressure_amp_p50", "median"}, {"soil_pressure_amp_p99", "p99"}}}};
+  for (const auto& panel : panels) {
+    Plot p = plot("", panel.title, kProtoTime, panel.ylabel);
+    for (const auto& [name, legend] : panel.columns) {
+      const auto* v = h.find(name);
+      if (!v) continue;
+      std::vector<double> scaled;
+      for (double x : *v) scaled.push_back(panel.factor * x);
+      tab.add(name, scaled);
+      p.series.push_back({"seismic.csv", 2, static_cast<int>(tab.names.size()), legend, "lines lw 1.5"});
+    }
+    if (p.series.empty()) continue;
+    p.extra.push_back("set key inside top left");
+    m.panels.push_back(p);
+  }
+  if (!h.find("soil_pressure_p50")) out.note("seismic: no /history/soil_pressure_* (the fluid was off): amplification only");
+  m.rows = static_cast<int>(m.panels.size());
+  m.width = 1100;
+  m.height = 380 * m.rows + 60;
+  figures::write_csv(out.folder + "/seismic.csv", tab);
+  render(out, "seismic", m);
+}
+
+double one_d_amplification(double depth, double column_height, double frequency, double shear_speed, double damping_ratio) {
+  const double k = 2.0 * 3.14159265358979323846 * frequency / shear_speed;
+  return 2.0 * std::exp(-damping_ratio * k * column_height) * std::abs(std::cos(k * depth));
+}
+
+void lockin_profile(const Input& in, double shear_speed, double damping_ratio, Output& out) {
+  if (in.lockin_depth.empty()) return;
+  const Scale& s = in.scale;
+  Table tab;
+  std::vector<double> z_model, z_proto, reference;
+  const double f_proto = in.lockin_frequency / s.N, H = s.length(in.lockin_column_height);
+  for (double z : in.lockin_depth) {
+    z_model.push_back(z);
+    z_proto.push_back(s.length(z));
+    reference.push_back(shear_speed > 0 && f_proto > 0 ? one_d_amplification(s.length(z), H, f_proto, shear_speed, damping_ratio)
+                                                        : kNaN);
+  }
+  tab.add("depth_model_m", z_model);
+  tab.add("depth_proto_m", z_proto);
+  tab.add("amplitude_over_input", in.lockin_ratio);
+  tab.add("reference_1d", reference);
+  figures::write_csv(out.folder + "/lockin_profile.csv", tab);
+  Plot p = plot("lockin_profile",
+                "Lock-in amplitude at " + fmt("%g Hz", f_proto) + " (prototype) over the input's, over the hold cycles,\n"
+                "on a vertical line below the toe (rows from A's x into the level ground)",
+                "amplitude / input's [-]", "depth below the toe [m, prototype]");
+  p.extra = {"set yrange [*:*] reverse", "set key inside bottom right", "set grid"};
+  p.series.push_back({"lockin_profile.csv", 3, 2, "measured", "linespoints lw 1.5 pt 7 lc rgb '#d62728'"});
+  if (shear_speed > 0) {
+    p.series.push_back({"lockin_profile.csv", 4, 2,
+                        "2 e^{-{/Symbol x} k H}|cos kz|, V_s = " + fmt("%g m/s", shear_speed) + ", {/Symbol x} = " +
+                            fmt("%g", damping_ratio) + ", H = " + fmt("%.0f m", H),
+                        "lines lw 1.5 dt 2 lc rgb '#000000'"});
+  } else {
+    out.note("lock-in profile: no --reference_shear_speed, so the 1-D reference 2 e^(-xi k H)|cos kz| is not drawn");
+  }
+  render(out, "lockin_profile", p);
+}
+
 void fig11_max_speed(const std::vector<Curve>& curves, Output& out) {
   if (curves.empty()) {
     out.note("Fig 11 skipped: no file has /history/time and /history/max_particle_speed");
@@ -668,7 +770,9 @@ void energy_ledger(const History& h, const Scale& s, Output& out) {
 void other_histories(const History& h, const Scale& s, Output& out) {
   static const std::set<std::string> shown = {"time",   "input_acc", "input_acc_nominal", "acc_A",
                                               "acc_B",  "disp_C",    "disp_D",            "disp_C_y",
-                                              "disp_D_y", "max_particle_speed"};
+                                              "disp_D_y", "max_particle_speed", "amp_A", "amp_B",
+                                              "soil_pressure_p01", "soil_pressure_p50", "soil_pressure_p99",
+                                              "soil_pressure_amp_p50", "soil_pressure_amp_p99"};
   struct Known {
     double factor;  // applied to the stored values; 0: a prototype length, -1: an acceleration in g
     const char* label;
@@ -687,6 +791,8 @@ void other_histories(const History& h, const Scale& s, Output& out) {
       {"base_displacement", {0.0, "base displacement [m, prototype]"}},
       {"coupling_interval", {1.0, "DEM steps per fluid step [-]"}},
       {"particles_removed", {1.0, "disks removed [-]"}},
+      {"amp_input", {-1.0, "input's lock-in amplitude [g, prototype]"}},
+      {"soil_cells", {1.0, "soil cells in the period [-]"}},
   };
   const auto t = proto_time(h, s);
   if (t.empty()) {
@@ -805,18 +911,23 @@ void write_snapshot_data(const Snapshot& snap, const Input& in, Output& out) {
   if (snap.has_fluid) {
     const Grid& g = in.grid;
     Table p;
-    std::vector<double> x, y, kpa, por;
+    std::vector<double> x, y, kpa, por, low, amp;
     for (std::size_t j = 0; j < g.ny; ++j)
       for (std::size_t i = 0; i < g.nx; ++i) {
+        const std::size_t c = j * g.nx + i;
         x.push_back(s.length(g.x0 + (i + 0.5) * g.dx));
         y.push_back(s.length(g.y0 + (j + 0.5) * g.dy));
-        kpa.push_back(snap.excess_pressure[j * g.nx + i] * kKPa);
-        por.push_back(snap.porosity.empty() ? kNaN : snap.porosity[j * g.nx + i]);
+        kpa.push_back(snap.excess_pressure[c] * kKPa);
+        por.push_back(snap.porosity.empty() ? kNaN : snap.porosity[c]);
+        low.push_back(snap.excess_pressure_lowpass.empty() ? kNaN : snap.excess_pressure_lowpass[c] * kKPa);
+        amp.push_back(snap.excess_pressure_amplitude.empty() ? kNaN : snap.excess_pressure_amplitude[c] * kKPa);
       }
     p.add("x_proto_m", x);
     p.add("y_proto_m", y);
     p.add("excess_pressure_kPa", kpa);
     p.add("porosity", por);
+    p.add("excess_pressure_lowpass_kPa", low);     // column 5: one-period mean
+    p.add("excess_pressure_amplitude_kPa", amp);   // column 6: 3 Hz amplitude over that period
     figures::write_csv_blocks(out.folder + "/" + snap.tag + "_fluid_pressure.csv", p, g.nx);
     // Arrows on every stride-th cell (about 40 across), the longest 0.9 strides long.
     Table a;
@@ -849,12 +960,37 @@ void write_snapshot_data(const Snapshot& snap, const Input& in, Output& out) {
   }
 }
 
-void fig09_speed_map(const Snapshot& snap, const Input& in, Output& out) {
+PressureMap parse_pressure_map(const std::string& name) {
+  if (name == "unfiltered") return PressureMap::unfiltered;
+  if (name == "lowpass") return PressureMap::lowpass;
+  if (name == "amplitude") return PressureMap::amplitude;
+  throw InputError("--pressure_map " + name + ": choose unfiltered, lowpass or amplitude");
+}
+
+void fig09_speed_map(const Snapshot& snap, const Input& in, Output& out, PressureMap map) {
   const Scale& s = in.scale;
   double vmax = 0, fmax = 0, pmax = 0;
   for (std::size_t k = 0; k < snap.size(); ++k) vmax = std::max(vmax, snap.speed(k));
+  // The pressure panel's field: the unfiltered p', or the frame's one-period low-pass or 3 Hz
+  // amplitude (shake-couple frames; a frame without them, or before the first complete period,
+  // is drawn unfiltered with a note).
+  const std::vector<double>* field = &snap.excess_pressure;
+  int column = 3;
+  std::string field_name = "excess pore pressure";
+  if (snap.has_fluid && map != PressureMap::unfiltered) {
+    const auto& f = map == PressureMap::lowpass ? snap.excess_pressure_lowpass : snap.excess_pressure_amplitude;
+    const bool any = std::any_of(f.begin(), f.end(), [](double v) { return std::isfinite(v); });
+    if (any) {
+      field = &f;
+      column = map == PressureMap::lowpass ? 5 : 6;
+      field_name = map == PressureMap::lowpass ? "excess pore pressure, one-period mean" : "3 Hz amplitude of the excess pore pressure";
+    } else {
+      out.note("Fig 9 " + snap.tag + ": no " + std::string(map == PressureMap::lowpass ? "low-passed" : "3 Hz amplitude") +
+               " pressure in the frame (none before the first complete input period, or an older file): drawn unfiltered");
+    }
+  }
   if (snap.has_fluid) {
-    for (double p : snap.excess_pressure)
+    for (double p : *field)
       if (std::isfinite(p)) pmax = std::max(pmax, std::abs(p));
     for (std::size_t c = 0; 2 * c + 1 < snap.velocity.size(); ++c)
       fmax = std::max(fmax, std::hypot(snap.velocity[2 * c], snap.velocity[2 * c + 1]));
@@ -891,18 +1027,22 @@ void fig09_speed_map(const Snapshot& snap, const Input& in, Output& out) {
     render(out, stem, top);
     return;
   }
-  Plot bottom = plot("", "excess pore pressure (|max| " + fmt("%.3g kPa)", pmax * kKPa), "x [m, prototype]", "y [m, prototype]");
+  Plot bottom = plot("", field_name + " (|max| " + fmt("%.3g kPa)", pmax * kKPa), "x [m, prototype]", "y [m, prototype]");
   bottom.extra = map_settings(box);
   bottom.extra.push_back(kPressurePalette);
   std::vector<double> magnitude;
-  for (double p : snap.excess_pressure) magnitude.push_back(std::abs(p) * kKPa);
+  for (double p : *field)
+    if (std::isfinite(p)) magnitude.push_back(std::abs(p) * kKPa);
   bool pclip = false;
-  const double range = std::max(colour_top(magnitude, pclip), 1e-6);
-  bottom.extra.push_back(fmt("set cbrange [-%.6g:", range) + fmt("%.6g]", range));
-  if (pclip)
-    bottom.extra.push_back(fmt("set cblabel 'excess pore pressure [kPa] (clipped at p99 = %.3g)'", range));
-  else bottom.extra.push_back("set cblabel 'excess pore pressure [kPa]'");
-  bottom.series.push_back({snap.tag + "_fluid_pressure.csv", 1, 2, "", "image", false, "1:2:3"});
+  const double range = std::max(magnitude.empty() ? 0.0 : colour_top(magnitude, pclip), 1e-6);
+  // An amplitude is never negative: the palette's upper half.
+  if (column == 6) bottom.extra.push_back(fmt("set cbrange [0:%.6g]", range));
+  else bottom.extra.push_back(fmt("set cbrange [-%.6g:", range) + fmt("%.6g]", range));
+  if (column == 6) bottom.extra.push_back("set palette defined (0 '#f7f7f7', 0.5 '#ef8a62', 1 '#b2182b')");
+  const std::string label = field_name + " [kPa]";
+  if (pclip) bottom.extra.push_back("set cblabel '" + label + fmt(" (clipped at p99 = %.3g)'", range));
+  else bottom.extra.push_back("set cblabel '" + label + "'");
+  bottom.series.push_back({snap.tag + "_fluid_pressure.csv", 1, 2, "", "image", false, "1:2:" + std::to_string(column)});
   bottom.series.push_back(profile_series(in));
   Multiplot m;
   m.png = stem + ".png";
@@ -1269,7 +1409,7 @@ void write_frames_xdmf(const Input& in, const std::vector<SnapshotInfo>& snaps, 
       x << "            <DataItem Dimensions=\"2\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">" << fmt("%.17g", g.dy)
         << " " << fmt("%.17g", g.dx) << "</DataItem>\n";
       x << "          </Geometry>\n";
-      for (const char* name : {"excess_pressure", "porosity", "velocity"}) {
+      for (const char* name : {"excess_pressure", "excess_pressure_lowpass", "excess_pressure_amplitude", "porosity", "velocity"}) {
         if (!has(s.fluid_sets, name)) continue;
         const bool vec = std::string(name) == "velocity";
         x << "          <Attribute Name=\"" << name << "\" AttributeType=\"" << (vec ? "Vector" : "Scalar")
@@ -1333,6 +1473,9 @@ Output run_postprocess(const Options& opts) {
   // Every check before anything is written.
   if (opts.format != "png" && opts.format != "svg")
     throw InputError("--format " + opts.format + ": choose png or svg");
+  const PressureMap pressure_map = parse_pressure_map(opts.pressure_map);
+  if (opts.reference_shear_speed < 0 || opts.reference_damping_ratio < 0)
+    throw InputError("--reference_shear_speed and --reference_damping_ratio must not be negative");
   const Input in = read_input(opts.in);
   std::vector<Input> others;
   for (const auto& c : opts.compare) others.push_back(read_input(c));
@@ -1384,7 +1527,9 @@ Output run_postprocess(const Options& opts) {
       fig08_displacements(in.history, s, out);
       energy_ledger(in.history, s, out);
       other_histories(in.history, s, out);
+      seismic_monitoring(in.history, s, out);
     }
+    lockin_profile(in, opts.reference_shear_speed, opts.reference_damping_ratio, out);
     std::vector<Curve> curves;
     auto label = [&](std::size_t k, const std::string& path) {
       return opts.labels.empty() ? file_stem(path) : opts.labels[k];
@@ -1409,7 +1554,7 @@ Output run_postprocess(const Options& opts) {
       for (const auto& n : notes) out.note(n);
       if (snap.size() == 0) continue;
       write_snapshot_data(snap, in, out);
-      fig09_speed_map(snap, in, out);
+      fig09_speed_map(snap, in, out, pressure_map);
       fig10_magnus(snap, in, out);
       bond_map(snap, in, out);
       if (snap.has_bonds) counts.push_back(count_bonds(snap));

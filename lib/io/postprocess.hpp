@@ -4,7 +4,11 @@
 // from any mhslide state file. Whatever the file holds is drawn; whatever it lacks is skipped with
 // a one-line note. The figures follow the seed study's numbering (PHYSICS.md section 11):
 //   Fig 8   input acceleration and accelerations at A and B (g), displacements of C and D (m);
-//   Fig 9   per frame: disks coloured by speed, MH bonds, fluid velocity arrows; excess pore pressure;
+//   seismic the lock-in amplification amp_A, amp_B and the soil's one-period p' (docs/shaking.md);
+//   lock-in profile: amplitude over the input's below the toe over the hold cycles, with the 1-D
+//           reference 2 e^(-xi k H)|cos kz| when a shear-wave speed is given;
+//   Fig 9   per frame: disks coloured by speed, MH bonds, fluid velocity arrows; excess pore pressure
+//           (unfiltered, one-period low-pass or 3 Hz amplitude: --pressure_map);
 //   Fig 10  per frame: F_M/W map and histogram (with the Magnus force on);
 //   Fig 11  maximum particle speed against time, the input and every compared file on one plot;
 //   Table 2 per frame: disks by zone, intact MH bonds, bond breaks; intact bonds per zone (CSV);
@@ -67,6 +71,9 @@ struct Snapshot {
   std::vector<int32_t> bond_kind;         // 1 contact bond, 2 MH bond
   bool has_fluid = false;                 // the three arrays below are (ny, nx[, 2]) of the grid
   std::vector<double> excess_pressure, porosity, velocity;
+  // (ny, nx) if the frame has them (shake-couple): p' low-passed over the last complete input
+  // period and its 3 Hz amplitude over that period; empty otherwise.
+  std::vector<double> excess_pressure_lowpass, excess_pressure_amplitude;
   // The datasets of this snapshot present in the file (for the XDMF): particles/<name>, fluid/<name>.
   std::vector<std::string> particle_sets, fluid_sets;
   double speed(std::size_t k) const;
@@ -95,6 +102,9 @@ struct Input {
   Breaks breaks;
   bool has_breaks = false;
   bool biaxial = false;  // /results/saturations (a calibrate-biaxial file)
+  // /results/shake-couple/lockin_profile (model m, amplitude over the input's) and its attributes.
+  std::vector<double> lockin_depth, lockin_ratio;
+  double lockin_frequency = 0, lockin_column_height = 0;  // model Hz, model m
   std::size_t snapshot_count() const { return frames.empty() ? 1 : frames.size(); }
 };
 
@@ -121,6 +131,14 @@ struct Curve {
 };
 void fig08_accelerations(const History& h, const Scale& s, Output& out);
 void fig08_displacements(const History& h, const Scale& s, Output& out);
+// amp_A and amp_B; the soil's one-period p' percentiles and 3 Hz amplitude (kPa).
+void seismic_monitoring(const History& h, const Scale& s, Output& out);
+// The 1-D reference of the lock-in profile (PHYSICS.md 13.2): the amplitude over the input's of a
+// wave that crosses a column of height H once, damped by e^(-xi k H), doubled at the free surface:
+// 2 e^(-xi k H)|cos kz|, k = 2 pi f / V_s (prototype f, z, H).
+double one_d_amplification(double depth, double column_height, double frequency, double shear_speed, double damping_ratio);
+// lockin_profile.csv and its figure; the reference curve if shear_speed > 0.
+void lockin_profile(const Input& in, double shear_speed, double damping_ratio, Output& out);
 void fig11_max_speed(const std::vector<Curve>& curves, Output& out);
 void energy_ledger(const History& h, const Scale& s, Output& out);
 // Every /history column the figures above do not show, one panel each.
@@ -130,7 +148,10 @@ void other_histories(const History& h, const Scale& s, Output& out);
 // slope_profile.csv once.
 void write_snapshot_data(const Snapshot& snap, const Input& in, Output& out);
 void write_slope_profile(const Input& in, Output& out);
-void fig09_speed_map(const Snapshot& snap, const Input& in, Output& out);
+// Which excess pore pressure Fig 9 maps.
+enum class PressureMap { unfiltered, lowpass, amplitude };
+PressureMap parse_pressure_map(const std::string& name);  // InputError for another name
+void fig09_speed_map(const Snapshot& snap, const Input& in, Output& out, PressureMap map = PressureMap::unfiltered);
 void fig10_magnus(const Snapshot& snap, const Input& in, Output& out);
 void bond_map(const Snapshot& snap, const Input& in, Output& out);
 // Intact bonds per kind and zone of one snapshot (a bond is in zone z if both disks are).
@@ -157,6 +178,9 @@ struct Options {
   std::vector<std::string> compare;   // further state files for Fig 11
   std::vector<std::string> labels;    // one per file (the input first); empty: file names
   std::string provenance;             // written to notes.txt: tool, version, git, command line
+  std::string pressure_map = "unfiltered";  // Fig 9's pressure panel: unfiltered, lowpass or amplitude
+  double reference_shear_speed = 0;   // m/s: draws the lock-in profile's 1-D reference (0: none)
+  double reference_damping_ratio = 0; // -: its xi
 };
 // Splits "a,b,c" (empty items dropped).
 std::vector<std::string> split_list(const std::string& text);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 
 #include "io/hdf5.hpp"
@@ -155,6 +156,28 @@ TEST_CASE("shake-couple monitoring: A and B, lock-in amplitudes and soil p' once
   }
   CHECK(same_bits(prof.data, h5::read_2d<double>(b, "/results/shake-couple/lockin_profile").data));
   CHECK(same_bits(last, h5::read_2d<double>(b, "/frames/" + frames.back() + "/fluid/excess_pressure_lowpass").data));
+
+  // postprocess: the seismic histories, the profile's table with the 1-D reference, Fig 9 of the
+  // low-passed field where a frame has one (the first has none: drawn unfiltered, with a note).
+  const auto figs = work / "figs";
+  REQUIRE(run(bin("postprocess") + " --in " + out + " --out " + figs.string() +
+                  " --pressure_map lowpass --reference_shear_speed 150 --reference_damping_ratio 0.01",
+              (work / "log.post").string()) == 0);
+  for (const char* name : {"seismic.csv", "seismic.gp", "lockin_profile.csv", "lockin_profile.gp"}) {
+    INFO(name);
+    CHECK(fs::exists(figs / name));
+  }
+  auto text = [](const fs::path& path) {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  CHECK(text(figs / "lockin_profile.csv").rfind("depth_model_m,depth_proto_m,amplitude_over_input,reference_1d", 0) == 0);
+  CHECK(text(figs / ("frame" + frames.back() + "_fluid_pressure.csv")).find("excess_pressure_lowpass_kPa") != std::string::npos);
+  CHECK(text(figs / ("fig09_frame" + frames.back() + ".gp")).find("using 1:2:5") != std::string::npos);
+  CHECK(text(figs / ("fig09_frame" + frames.front() + ".gp")).find("using 1:2:3") != std::string::npos);
+  CHECK(text(figs / "notes.txt").find("drawn unfiltered") != std::string::npos);
+  CHECK(run(bin("postprocess") + " --in " + out + " --out " + (work / "figs2").string() + " --pressure_map smooth",
+            (work / "log.post2").string()) == 2);
   fs::remove_all(work);
 }
 

@@ -5,6 +5,7 @@
 #include <random>
 #include <vector>
 
+#include "io/postprocess.hpp"
 #include "scene/lockin.hpp"
 
 using namespace mhslide;
@@ -154,4 +155,11 @@ TEST_CASE("percentile: numpy's linear interpolation, non-finite values left out"
   CHECK(lockin::percentile(v, 99) == 7.0);
   v = {std::nan("")};
   CHECK(std::isnan(lockin::percentile(v, 50)));
+}
+
+TEST_CASE("the lock-in profile's 1-D reference 2 e^(-xi k H)|cos kz|", "[unit]") {
+  const double f = 3.0, vs = 285.0, H = 1600.0, k = 2 * kPi * f / vs;
+  CHECK(post::one_d_amplification(0.0, H, f, vs, 0.0) == Approx(2.0).epsilon(1e-15));  // free surface, no damping
+  CHECK(post::one_d_amplification(0.25 * vs / f, H, f, vs, 0.0) == Approx(0.0).margin(1e-12));  // a node, lambda/4 down
+  CHECK(post::one_d_amplification(0.0, H, f, vs, 0.01) == Approx(2.0 * std::exp(-0.01 * k * H)).epsilon(1e-14));
 }
