@@ -127,20 +127,28 @@ class GroupIndex {
     for (std::size_t k = 0; ok && k < ids.size(); ++k)
       ok = index_[k] == kMissing || (index_[k] < p.size() && p.id[index_[k]] == ids[k]);
     if (ok && removed_seen_ == sys.removed_particles) return index_;
-    std::unordered_map<uint64_t, std::size_t> where;  // id -> index (a disk may sit in two groups)
-    where.reserve(ids.size());
-    for (uint64_t id : ids) where.emplace(id, kMissing);
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (auto it = where.find(p.id[i]); it != where.end()) it->second = i;
     index_.resize(ids.size());
-    for (std::size_t k = 0; k < ids.size(); ++k) index_[k] = where[ids[k]];
+    const uint64_t max_id = ids.empty() ? 0 : *std::max_element(ids.begin(), ids.end());
+    if (max_id < 8 * (p.size() + 1024)) {  // ids of one deposit are dense: a table, no hashing
+      slot_.assign(max_id + 1, kMissing);
+      for (std::size_t i = 0; i < p.size(); ++i)
+        if (p.id[i] <= max_id) slot_[p.id[i]] = i;
+      for (std::size_t k = 0; k < ids.size(); ++k) index_[k] = slot_[ids[k]];
+    } else {
+      std::unordered_map<uint64_t, std::size_t> where;  // id -> index (a disk may sit in two groups)
+      where.reserve(ids.size());
+      for (uint64_t id : ids) where.emplace(id, kMissing);
+      for (std::size_t i = 0; i < p.size(); ++i)
+        if (auto it = where.find(p.id[i]); it != where.end()) it->second = i;
+      for (std::size_t k = 0; k < ids.size(); ++k) index_[k] = where[ids[k]];
+    }
     removed_seen_ = sys.removed_particles;
     return index_;
   }
   static constexpr std::size_t kMissing = static_cast<std::size_t>(-1);
 
  private:
-  std::vector<std::size_t> index_;
+  std::vector<std::size_t> index_, slot_;
   uint64_t removed_seen_ = 0;
 };
 
