@@ -1,0 +1,435 @@
+// Verification of the fluid regimes (issue 13, "Verification"; docs/fluid.md, "Regimes"): the
+// inertia weight and the drained pore water's share (fluid/fluid_regime.hpp), a rigid saturated
+// block moved by the box, the shear-wave speed of a drained layer, a dense block entering open
+// water, Terzaghi consolidation against an impervious bottom, each fluid boundary kind, and the
+// issue's item-8 column through run_coupled.
+//
+// Units: SI; disks of unit thickness (mass rho pi r^2, forces per metre); the fluid grid is one
+// metre thick, so a cell's volume is dx dy x 1 m.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "core/constants.hpp"
+#include "core/error.hpp"
+#include "coupling/coupling.hpp"
+#include "coupling/porosity_mapping.hpp"
+#include "fluid/fluid.hpp"
+#include "fluid/fluid_regime.hpp"
+#include "fluid_test_helpers.hpp"
+#include "integrate/dem_system.hpp"
+#include "scene/coupled_run.hpp"
+#include "walls/wall.hpp"
+
+using namespace mhslide;
+using Catch::Detail::Approx;
+using mhslide::testing::OneOmpThread;
+
+namespace {
+
+constexpr double kRhoS = 2600.0;  // Table 1 grains
+constexpr double kRhoF = 1000.0;  // Table 1 water
+constexpr double kD = 7.6e-3;     // d50
+constexpr double kG1000 = 1000.0 * kStandardGravity;
+
+// A linear-elastic version of the study's contact (plastic ratio 1: loading and unloading along
+// K_n), so that a skeleton's modulus and wave speed do not depend on its load history.
+UnbondedJiangParams elastic_law(double kn, double ks, double damping_ratio) {
+  UnbondedJiangParams p;
+  p.normal_stiffness = kn;
+  p.shear_stiffness = ks;
+  p.plastic_ratio = 1.0;
+  p.normal_damping_ratio = damping_ratio;
+  p.shear_damping_ratio = damping_ratio;
+  p.friction = 0.5;
+  p.rolling_width_ratio = 0.5;
+  return p;
+}
+
+// A square lattice of touching equal disks, nxd x nyd, lower-left corner (x0, y0).
+void add_square_lattice(ParticleStore& p, double x0, double y0, long nxd, long nyd, double d, double rho) {
+  uint64_t id = p.size() + 1;
+  for (long j = 0; j < nyd; ++j)
+    for (long i = 0; i < nxd; ++i) p.add(id++, x0 + (i + 0.5) * d, y0 + (j + 0.5) * d, 0.5 * d, rho);
+}
+
+// A hexagonal block of touching equal disks, rows offset by d/2 (even rows start at x0 + d/2).
+void add_hex_block(ParticleStore& p, double x0, double y0, long per_row, long rows, double d, double rho) {
+  uint64_t id = p.size() + 1;
+  for (long j = 0; j < rows; ++j)
+    for (long i = 0; i < per_row; ++i)
+      p.add(id++, x0 + (i + 0.5 + 0.5 * (j % 2)) * d, y0 + 0.5 * d + j * d * std::sqrt(3.0) / 2.0, 0.5 * d, rho);
+}
+
+double max_abs(const std::vector<double>& v) {
+  double m = 0;
+  for (double a : v) m = std::max(m, std::fabs(a));
+  return m;
+}
+
+// Sum over cells of eps_3D rho V_cell: the pore water's mass (kg per metre).
+double pore_water_mass(const FluidState& s) {
+  double m = 0;
+  for (std::size_t c = 0; c < s.eps.size(); ++c) m += s.eps[c] * s.rho[c];
+  return m * s.dx * s.dy;
+}
+
+// The disks' own mass and their inertial mass with the riding pore water, sum m and sum m/f.
+void disk_masses(const DemSystem& sys, double& own, double& inertial) {
+  own = inertial = 0;
+  const auto& f = sys.external.inertia_factor;
+  for (std::size_t i = 0; i < sys.particles.size(); ++i) {
+    own += sys.particles.mass[i];
+    inertial += sys.particles.mass[i] / (f.size() == sys.particles.size() ? f[i] : 1.0);
+  }
+}
+
+double smoothstep(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * (3.0 - 2.0 * s);
+}
+
+}  // namespace
+
+// =============================================================================================
+TEST_CASE("fluid regime: the inertia weight and the drained pore water's share", "[unit]") {
+  // fluid_inertia_weight: 0 at and below drained_porosity (0.60), 1 at and above dynamic_porosity
+  // (0.90), a C1 smoothstep between: continuous, monotone, zero slope at both ends.
+  const FluidRegimeParams a;  // auto, the defaults
+  REQUIRE(a.regime == FluidRegime::automatic);
+  for (double e : {0.0, 0.25, 0.4, 0.599999, 0.6}) CHECK(fluid_inertia_weight(a, e) == 0.0);
+  for (double e : {0.9, 0.900001, 0.95, 1.0}) CHECK(fluid_inertia_weight(a, e) == 1.0);
+  CHECK(fluid_inertia_weight(a, 0.75) == Approx(0.5).margin(1e-15));  // the smoothstep's midpoint
+  // Monotone and Lipschitz over a sweep of 1e-5 steps: no step rises by more than the smoothstep's
+  // largest slope (1.5/(0.9 - 0.6) = 5) times the step, so nothing jumps.
+  double prev = fluid_inertia_weight(a, 0.0), worst_rise = 0, worst_fall = 0;
+  for (long k = 1; k <= 100000; ++k) {
+    const double w = fluid_inertia_weight(a, k * 1e-5);
+    worst_rise = std::max(worst_rise, w - prev);
+    worst_fall = std::max(worst_fall, prev - w);
+    prev = w;
+  }
+  CHECK(worst_fall == 0.0);
+  CHECK(worst_rise <= 5.0 * 1e-5 * (1 + 1e-9));
+  CHECK(worst_rise >= 4.99 * 1e-5);  // the sweep did pass the band's middle
+  // Zero slope at both ends: the one-sided difference quotient over h is 3 h/0.09 (smoothstep
+  // 3 s^2 - 2 s^3 with s = h/0.3), below 1e-4 of the largest slope at h = 1e-6.
+  for (double h : {1e-6, 1e-7}) {
+    const double left = fluid_inertia_weight(a, 0.6 + h) / h, right = (1.0 - fluid_inertia_weight(a, 0.9 - h)) / h;
+    CHECK(left < 1e-4 * 5.0 * (h / 1e-6));
+    CHECK(right < 1e-4 * 5.0 * (h / 1e-6));
+    CHECK(left == Approx(3.0 * h / 0.09).epsilon(1e-3));
+  }
+  // A narrower band, named options: the ends move with them.
+  FluidRegimeParams b;
+  b.drained_porosity = 0.5;
+  b.dynamic_porosity = 0.7;
+  CHECK(fluid_inertia_weight(b, 0.5) == 0.0);
+  CHECK(fluid_inertia_weight(b, 0.6) == Approx(0.5).margin(1e-15));
+  CHECK(fluid_inertia_weight(b, 0.7) == 1.0);
+  // dynamic: 1 everywhere; drained: 0 wherever there is solid, 1 in a cell without (eps = 1).
+  FluidRegimeParams dyn, drn;
+  dyn.regime = FluidRegime::dynamic;
+  drn.regime = FluidRegime::drained;
+  for (double e : {0.3, 0.6, 0.75, 0.95, 1.0}) CHECK(fluid_inertia_weight(dyn, e) == 1.0);
+  for (double e : {0.3, 0.6, 0.75, 0.95, 1.0 - 1e-12}) CHECK(fluid_inertia_weight(drn, e) == 0.0);
+  CHECK(fluid_inertia_weight(drn, 1.0) == 1.0);
+  CHECK(parse_fluid_regime("auto") == FluidRegime::automatic);
+  CHECK(parse_fluid_regime("drained") == FluidRegime::drained);
+  CHECK(parse_fluid_regime("dynamic") == FluidRegime::dynamic);
+  CHECK_THROWS_AS(parse_fluid_regime("undrained"), std::invalid_argument);
+
+  // drained_added_mass_density: (1 - w) eps_3D rho_f over the cell's solid fraction, so that over the
+  // cell's solid area it sums to the cell's drained pore water (1 - w) eps_3D rho_f A_cell.
+  for (double eps2 : {0.1, 0.2146, 0.5, 0.8}) {
+    const double solid = 1 - eps2, eps3 = porosity_3d_from_2d(eps2);
+    for (double w : {0.0, 0.3, 0.999}) {
+      const double amd = drained_added_mass_density(w, eps3, solid, 1000.0);
+      CHECK(amd * solid == Approx((1 - w) * eps3 * 1000.0).epsilon(1e-14));
+    }
+    CHECK(drained_added_mass_density(1.0, eps3, solid, 1000.0) == 0.0);
+  }
+  CHECK(drained_added_mass_density(0.0, 1.0, 0.0, 1000.0) == 0.0);  // no solid: nothing rides
+
+  // Through the coupling: cells of 4 d holding 16, 10, 8, 5, 0 and 16 disks of a square lattice's
+  // sites (eps_3D 0.403, 0.706, 0.789, 0.896, 1, 0.403: both ends of the band and inside it), every
+  // disk inside one cell. Per cell the riding water sum m_i (1/f_i - 1) (f_i the disks' inertia
+  // factor after fluid_forces_on_particles) must be (1 - w(eps_3D)) eps_3D rho A_cell, to the
+  // round-off of the exact overlap areas of disks that touch a cell face (1e-10 measured; 1e-9).
+  const long counts[6] = {16, 10, 8, 5, 0, 16};
+  for (FluidRegime regime : {FluidRegime::automatic, FluidRegime::drained, FluidRegime::dynamic}) {
+    DemSystem sys;
+    sys.gravity = {0.0, -kStandardGravity};
+    const double h = 4 * kD;
+    uint64_t id = 1;
+    for (long c = 0; c < 6; ++c) {
+      const long ci = c % 3, cj = c / 3;
+      for (long k = 0; k < counts[c]; ++k)
+        sys.particles.add(id++, ci * h + (k % 4 + 0.5) * kD, cj * h + (k / 4 + 0.5) * kD, 0.5 * kD, kRhoS);
+    }
+    sys.particles.update_derived();
+    Fluid fluid;
+    FluidParams fp = mhslide::testing::water_grid(0.0, 0.0, 3 * h, 2 * h, 3, 2);
+    fp.regime.regime = regime;
+    fluid.initialize(fp, kStandardGravity);
+    Coupling cpl;
+    cpl.fluid_forces_on_particles(sys, fluid);
+    cpl.map_particles_to_fluid(sys, fluid);
+    cpl.fluid_forces_on_particles(sys, fluid);
+    const FluidState& s = fluid.state;
+    std::vector<double> riding(6, 0.0);
+    for (std::size_t i = 0; i < sys.particles.size(); ++i) {
+      const long c = fluid.cell_index_at(sys.particles.x[i], sys.particles.y[i]);
+      riding[c] += sys.particles.mass[i] * (1.0 / sys.external.inertia_factor[i] - 1.0);
+    }
+    std::string line = std::string("regime ") + fluid_regime_name(regime) + ": cell eps_3D, w, riding/expected:";
+    for (long c = 0; c < 6; ++c) {
+      const double w = fluid_inertia_weight(fp.regime, s.eps[c]);
+      const double expected = regime == FluidRegime::dynamic ? 0.0 : (1 - w) * s.eps[c] * s.rho[c] * s.dx * s.dy;
+      char buf[120];
+      std::snprintf(buf, sizeof buf, " (%.3f, %.3f, %.6g/%.6g)", s.eps[c], w, riding[c], expected);
+      line += buf;
+      CHECK(riding[c] == Approx(expected).epsilon(1e-9).margin(1e-15));
+    }
+    WARN(line);
+    if (regime == FluidRegime::automatic) {  // the cells really sample the band
+      CHECK(s.eps[0] < 0.6);
+      CHECK(s.eps[1] > 0.6);
+      CHECK(s.eps[1] < 0.9);
+      CHECK(s.eps[3] < 0.9);
+      CHECK(s.eps[4] == 1.0);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+// The coupled loop of run_coupled by hand (map, fluid step, forces once per n_c DEM steps), with a
+// hook before every DEM step (wall velocities) and after it (measures).
+struct HandCoupled {
+  DemSystem& sys;
+  Fluid* fluid;
+  Coupling* cpl;
+  long nc;
+  long since = 0;
+  long fluid_steps = 0;
+  void start() {
+    if (!fluid) return;
+    cpl->map_particles_to_fluid(sys, *fluid);
+    fluid->state.eps_old = fluid->state.eps;  // from rest: no porosity change yet
+    cpl->fluid_forces_on_particles(sys, *fluid);
+  }
+  // One DEM step; true if a fluid step followed it.
+  bool step() {
+    sys.advance(1);
+    if (!fluid || ++since < nc) return false;
+    cpl->map_particles_to_fluid(sys, *fluid);
+    fluid->step(static_cast<double>(since) * sys.dt());
+    cpl->fluid_forces_on_particles(sys, *fluid);
+    since = 0;
+    ++fluid_steps;
+    return true;
+  }
+};
+
+// Displacement and velocity of a motion that starts at rest with acceleration a0 smoothstep(t/T)
+// (a C1 ramp, so the block's lowest modes are barely excited) and holds a0 after T.
+struct RampedAcceleration {
+  double a0, T;
+  double acc(double t) const { return a0 * smoothstep(t / T); }
+  double vel(double t) const {
+    if (t >= T) return a0 * (0.5 * T + (t - T));
+    const double s = t / T;
+    return a0 * T * (s * s * s - 0.5 * s * s * s * s);
+  }
+  double disp(double t) const {
+    if (t >= T) return a0 * (0.15 * T * T + 0.5 * T * (t - T) + 0.5 * (t - T) * (t - T));
+    const double s = t / T;
+    return a0 * T * T * (0.25 * s * s * s * s - 0.1 * s * s * s * s * s);
+  }
+};
+
+struct Push {
+  double m_disks = 0, m_inertial = 0, m_inertial_end = 0, m_pore = 0, force = 0, p_max = 0, nc = 0, dt = 0, max_disp = 0;
+  double phi2_over_phi3 = 0, eps3 = 0, beta = 0;
+  std::vector<double> t, F, U;  // samples: time, wall force on the block, the fluid's mean x-velocity
+};
+
+// A 12 x 12 square lattice of touching d50 disks filling a box of four walls [0, 12 d]^2 (no
+// overlaps at rest), gravity 0, soft linear contacts (K_n 6e7 N/m, r = 0.1), the fluid grid the
+// box's 3 x 3 cells of 4 d (every cell holds 16 whole disks: eps_2D = 1 - pi/4, eps_3D = 0.403),
+// all sides at static pressure. The walls move with the ramped acceleration; the result is the
+// mean over [w0, w1] of the walls' horizontal force on the block.
+Push push_block(bool fluid_on, FluidRegime regime, double a0, double ramp, double t_end, double w0, double w1,
+                double sample_every = 0) {
+  DemSystem sys;
+  sys.settings.threads = 1;
+  sys.settings.jiang = elastic_law(6e7, 4e7, 0.1);
+  sys.gravity = {0.0, 0.0};
+  const long n = 12;
+  const double L = n * kD;
+  add_square_lattice(sys.particles, 0.0, 0.0, n, n, kD, kRhoS);
+  sys.walls = make_box_walls(0.0, L, 0.0, L, true);
+  sys.initialize();
+  Fluid fluid;
+  Coupling cpl;
+  FluidParams fp = mhslide::testing::water_grid(0.0, 0.0, L, L, 3, 3);
+  fp.regime.regime = regime;
+  fp.max_excess_pressure = 1e6;  // (the default bound 2 rho_s |g| H is 0 at zero gravity)
+  if (fluid_on) fluid.initialize(fp, 0.0);
+  Push out;
+  out.dt = sys.dt();
+  CoupledRunParams defaults;
+  out.nc = static_cast<double>(choose_coupling_interval(defaults, sys.dt()));  // run_coupled's n_c
+  HandCoupled run{sys, fluid_on ? &fluid : nullptr, &cpl, static_cast<long>(out.nc)};
+  run.start();
+  // The masses at rest (every disk inside one cell); at the end the block has moved 1/60 of a
+  // cell and the edge cells' caps beyond the grid change the riding water by 0.2 % (reported).
+  disk_masses(sys, out.m_disks, out.m_inertial);
+  if (fluid_on) out.m_pore = pore_water_mass(fluid.state);
+  const RampedAcceleration motion{a0, ramp};
+  double sum = 0, next_sample = 0;
+  long count = 0;
+  const long steps = static_cast<long>(std::llround(t_end / sys.dt()));
+  for (long k = 0; k < steps; ++k) {
+    const double t = sys.time, dt = sys.dt();
+    const double vw = (motion.disp(t + dt) - motion.disp(t)) / dt;  // the walls land on x_w(t + dt)
+    for (auto& w : sys.walls) w.velocity = {vw, 0.0};
+    run.step();
+    double fx = 0;
+    for (const auto& w : sys.walls) fx -= w.reaction.x;
+    if (sys.time >= w0 && sys.time <= w1) {
+      sum += fx;
+      ++count;
+    }
+    if (fluid_on) out.p_max = std::max(out.p_max, max_abs(fluid.state.p));
+    if (sample_every > 0 && sys.time >= next_sample) {
+      next_sample += sample_every;
+      out.t.push_back(sys.time);
+      out.F.push_back(fx);
+      double u = 0;
+      if (fluid_on) {
+        for (double v : fluid.state.u) u += v;
+        u /= static_cast<double>(fluid.state.u.size());
+      }
+      out.U.push_back(u);
+    }
+  }
+  out.force = sum / static_cast<double>(count);
+  out.max_disp = motion.disp(t_end);
+  double own_end = 0;
+  disk_masses(sys, own_end, out.m_inertial_end);
+  if (fluid_on) {
+    out.eps3 = fluid.state.eps[4];
+    out.beta = fluid.state.beta[4];
+    out.phi2_over_phi3 = (kPi / 4) / (1 - out.eps3);
+  }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("drained regime: a rigid saturated block moved by the box needs (m_disks + m_pore) a", "[verification]") {
+  const OneOmpThread one_thread;
+  // The walls accelerate the block at a = 1 m/s^2 (smoothstep ramp over 10 ms, about five periods of
+  // the block's lowest mode, 2 ms), held to 35 ms: displacement 5e-4 m, 1/60 of a cell, so every
+  // cell keeps eps_3D = 0.403 (drained: w = 0 under auto). The mean force over 15-35 ms (after the
+  // ramp) against (sum m_disk + sum_cells eps_3D rho A) a. Expected departures: the pore water moves
+  // with the disks' mean velocity of the last fluid step, so the disks feel the drag of a slip
+  // a t (0 <= t < dt_f), beta a dt_f/2 per volume, 2e-5 of rho_mix a here; the block's residual
+  // oscillation after a C1 ramp of five periods (the fluid-off control measures both window and
+  // measure: it must give m_disks a). 1 % is the issue's bound.
+  const double a = 0.1, ramp = 0.010, t_end = 0.035, w0 = 0.015, w1 = 0.035;
+  const Push off = push_block(false, FluidRegime::automatic, a, ramp, t_end, w0, w1);
+  const Push aut = push_block(true, FluidRegime::automatic, a, ramp, t_end, w0, w1);
+  const Push drn = push_block(true, FluidRegime::drained, a, ramp, t_end, w0, w1);
+  for (const Push* r : {&aut, &drn}) {
+    const double expected = (r->m_disks + r->m_pore) * a;
+    WARN("rigid block, " << (r == &aut ? "auto" : "drained") << ": n_c " << r->nc << ", dt " << r->dt << " s, m_disks "
+         << r->m_disks << " kg/m, m_pore " << r->m_pore << " kg/m (sum m/f - sum m: " << r->m_inertial - r->m_disks
+         << " at rest, " << r->m_inertial_end - r->m_disks << " at the end), eps_3D " << r->eps3 << "; mean wall force " << r->force << " N/m against (m_d + m_pore) a = " << expected
+         << " N/m (ratio " << r->force / expected << "); max |p'| " << r->p_max << " Pa; beta dt_f/(2 rho_mix) = "
+         << r->beta * r->nc * r->dt / (2 * (r->m_disks + r->m_pore) / (12 * kD * 12 * kD)));
+    CHECK(r->force == Approx(expected).epsilon(0.01));
+    // The drained water moves with the block: it needs no pressure (a gradient accelerating it alone
+    // would take rho_f a L = 9 Pa across the block).
+    CHECK(r->p_max < 1.0);
+    // The coupling's riding water is exactly the cells' pore water (every disk inside one cell).
+    CHECK(r->m_inertial - r->m_disks == Approx(r->m_pore).epsilon(1e-9));
+  }
+  WARN("rigid block, fluid off: mean wall force " << off.force << " N/m against m_d a = " << off.m_disks * a
+       << " N/m (ratio " << off.force / (off.m_disks * a) << "); the pore water adds " << aut.m_pore / aut.m_disks
+       << " of the disks' mass; max wall displacement " << off.max_disp << " m");
+  CHECK(off.force == Approx(off.m_disks * a).epsilon(0.01));
+}
+
+TEST_CASE("dynamic regime: the same rigid block carries its pore water through the drag", "[verification]") {
+  const OneOmpThread one_thread;
+  // The block of the drained test in the dynamic regime (the fluid keeps its own inertia in every
+  // cell). The block's sides are open (p' = 0) and its porosity uniform, so no pressure gradient
+  // accelerates the pore water: only the drag does (the drag-only reference below holds to 1e-4;
+  // the 0.18 Pa of p' reported appear in one step at t = 0.16 ms, when the disks that touch the
+  // cell faces first move: the overlap area of a sliver of 1e-16 m is 6e-15 m^2 off (acos(h/r)
+  // near 1 in disk_cap_area), 3e-11 of a cell's porosity, times K_f/eps), with the relaxation
+  // time tau = eps rho/beta = 0.175 s for d50 at eps_3D 0.403 (the issue's omega tau problem: the
+  // box's motion must last longer than tau before the water follows). Reference: the water's
+  // velocity U from eps rho dU/dt = beta(|V - U|) (V - U) (the cells' Ergun beta, V the block's
+  // velocity; RK4), and the walls' force F_ref = m_d a + (phi_2D/phi_3D) M_w dU/dt: the disks
+  // receive phi_2D/phi_3D = 1.316 times the drag's reaction on the fluid (the sphere_to_disk
+  // mapping, test "force balance"), so the water costs up to 1.316 M_w a once it follows, not M_w a.
+  // a = 1e-3 m/s^2 (ramp 10 ms) for 0.2 s: displacement 2e-5 m (the porosity of the grid's edge
+  // column changes with the displacement^1.5: at 6e-4 m it drew 15 % more water in from the left).
+  // Tolerance 1 % of m_d a per 10 ms window: the reference leaves out the drag's lag of one fluid
+  // step (dt_f/tau = 7e-5), the edge column's porosity change (1e-5) and the block's residual modes
+  // (averaged over the window).
+  const double a = 1e-3, ramp = 0.010, t_end = 0.2;
+  const Push dyn = push_block(true, FluidRegime::dynamic, a, ramp, t_end, 0.15, 0.2, 1e-3);
+  const RampedAcceleration motion{a, ramp};
+  const double eps = dyn.eps3, r = dyn.phi2_over_phi3, Mw = dyn.m_pore, md = dyn.m_disks;
+  const FluidProperties water{kRhoF, 1e-3};
+  auto dudt = [&](double t, double U) {
+    const double V = motion.vel(t), w = std::fabs(V - U);
+    return (1 - eps) * drag_ergun_wen_yu(water, eps, kD, w) / (eps * kRhoF) * (V - U);
+  };
+  std::vector<double> Fref(dyn.t.size());
+  double U = 0, t = 0;
+  const double h = 1e-5;
+  for (std::size_t k = 0; k < dyn.t.size(); ++k) {
+    while (t < dyn.t[k] - 0.5 * h) {
+      const double k1 = dudt(t, U), k2 = dudt(t + h / 2, U + h / 2 * k1), k3 = dudt(t + h / 2, U + h / 2 * k2),
+                   k4 = dudt(t + h, U + h * k3);
+      U += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      t += h;
+    }
+    Fref[k] = md * motion.acc(t) + r * Mw * dudt(t, U);
+  }
+  std::string table = "dynamic rigid block (a = 1e-3 m/s^2, tau = eps rho/beta = " +
+                      std::to_string(eps * kRhoF / dyn.beta) + " s): t [s], wall force / (m_d a), reference; drained's " +
+                      std::to_string((md + Mw) / md) + " at all times\n";
+  double worst = 0, early = 0;
+  for (double tc : {0.02, 0.05, 0.1, 0.15, 0.19}) {
+    double f = 0, fr = 0;
+    long n = 0;
+    for (std::size_t k = 0; k < dyn.t.size(); ++k)
+      if (std::fabs(dyn.t[k] - tc) <= 0.005) {
+        f += dyn.F[k];
+        fr += Fref[k];
+        ++n;
+      }
+    REQUIRE(n >= 9);
+    char line[120];
+    std::snprintf(line, sizeof line, "  %.3f  %.4f  %.4f\n", tc, f / n / (md * a), fr / n / (md * a));
+    table += line;
+    worst = std::max(worst, std::fabs(f - fr) / (md * a * n));
+    if (tc == 0.02) early = f / n;
+  }
+  WARN(table << "max |p'| " << dyn.p_max << " Pa; (m_d + 1.316 M_w)/m_d = " << (md + r * Mw) / md
+             << "; worst |F - F_ref|/(m_d a) " << worst);
+  CHECK(worst < 0.01);
+  // Early on (t = tau/9) the water has not followed: the block needs far less than (m_d + M_w) a.
+  CHECK(early < md * a + 0.25 * Mw * a);
+}
