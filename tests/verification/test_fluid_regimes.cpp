@@ -433,3 +433,156 @@ TEST_CASE("dynamic regime: the same rigid block carries its pore water through t
   // Early on (t = tau/9) the water has not followed: the block needs far less than (m_d + M_w) a.
   CHECK(early < md * a + 0.25 * Mw * a);
 }
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+// A hexagonal layer of 40 x 12 d50 disks (0.308 x 0.080 m) in a box of frictional walls (floor and
+// sides), soft linear contacts (K_n 6e7 N/m, K_s 4e7 N/m, r = 0.02), settled at 100 g under static
+// buoyancy (sea level at the layer's top) with local damping, then at rest with no local damping.
+struct Layer {
+  DemSystem sys;
+  double width = 0, height = 0, g = 100.0 * kStandardGravity;
+  double settle_speed = 0;  // largest disk speed after settling
+};
+Layer settled_layer() {
+  Layer L;
+  DemSystem& sys = L.sys;
+  sys.settings.threads = 1;
+  sys.settings.jiang = elastic_law(6e7, 4e7, 0.02);
+  sys.gravity = {0.0, -L.g};
+  const long per_row = 40, rows = 12;
+  add_hex_block(sys.particles, 0.0, 0.0, per_row, rows, kD, kRhoS);
+  L.width = (per_row + 0.5) * kD;
+  L.height = kD * (1.0 + (rows - 1) * std::sqrt(3.0) / 2.0);
+  sys.walls = make_box_walls(0.0, L.width, 0.0, 2 * L.height, false);
+  sys.buoyancy.enabled = true;
+  sys.buoyancy.sea_level = L.height;
+  sys.settings.local_damping = 0.7;
+  sys.initialize();
+  sys.advance(8000);
+  sys.settings.local_damping = 0.0;
+  for (std::size_t i = 0; i < sys.particles.size(); ++i) {
+    L.settle_speed = std::max(L.settle_speed, std::hypot(sys.particles.vx[i], sys.particles.vy[i]));
+    sys.particles.vx[i] = sys.particles.vy[i] = sys.particles.omega[i] = 0.0;
+  }
+  sys.time = 0.0;
+  return L;
+}
+
+struct Resonance {
+  double period = 0;        // of the layer's lowest mode, s (from the zero crossings)
+  long crossings = 0;
+  double m_disks = 0, m_inertial = 0, m_pore = 0, modal_ratio = 0;  // sum m, sum m/f, pore water; modal m/(m/f)
+  double rot_over_trans = 0;  // largest rotational over largest translational kinetic energy
+  double p_max = 0, w_max = 0;  // largest |p'|, largest inertia weight of a cell
+};
+
+// The layer's lowest mode from an initial velocity V0 sin(pi y/(2H)) sin(pi x/W) (the 1-D layer's
+// first shear mode, fixed base and free top, tapered to the rigid side walls), V0 = 2e-5 m/s (1e-8 m
+// of top displacement against contact overlaps of 1e-6-1e-5 m: linear, no slip). The signal is the
+// mean horizontal velocity of the disks of the top quarter and the middle third of the width.
+Resonance layer_resonance(const Layer& layer, bool fluid_on, FluidRegime regime) {
+  DemSystem sys = layer.sys;
+  const double W = layer.width, H = layer.height, V0 = 2e-5;
+  Fluid fluid;
+  Coupling cpl;
+  FluidParams fp = mhslide::testing::water_grid(0.0, 0.0, W, H, 12, 3);  // cells of 3.4 x 3.5 d
+  fp.regime.regime = regime;
+  if (fluid_on) {
+    fluid.initialize(fp, layer.g);
+    sys.buoyancy.enabled = false;  // the fluid's own -V grad p_h
+  }
+  CoupledRunParams defaults;
+  HandCoupled run{sys, fluid_on ? &fluid : nullptr, &cpl, choose_coupling_interval(defaults, sys.dt())};
+  run.start();
+  Resonance out;
+  auto& p = sys.particles;
+  disk_masses(sys, out.m_disks, out.m_inertial);
+  if (fluid_on) out.m_pore = pore_water_mass(fluid.state);
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double phi = std::sin(kPi * p.y[i] / (2 * H)) * std::sin(kPi * p.x[i] / W);
+    p.vx[i] = V0 * phi;
+    const double f = sys.external.inertia_factor.size() == p.size() ? sys.external.inertia_factor[i] : 1.0;
+    num += p.mass[i] * phi * phi;
+    den += p.mass[i] / f * phi * phi;
+  }
+  p.update_derived();  // the predicted velocities from the new ones (the forces of the first kick are
+                       // recomputed below)
+  sys.evaluate_forces_frozen_history();
+  out.modal_ratio = num / den;
+  double prev = 0, t_first = -1, t_last = -1, ke_t = 0, ke_r = 0;
+  const long steps = static_cast<long>(0.025 / sys.dt());
+  for (long k = 0; k < steps; ++k) {
+    const double t0 = sys.time;
+    run.step();
+    double s = 0;
+    long n = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.y[i] > 0.75 * H && std::fabs(p.x[i] - 0.5 * W) < W / 6) {
+        s += p.vx[i];
+        ++n;
+      }
+    s /= static_cast<double>(n);
+    if (k > 0 && ((prev > 0 && s <= 0) || (prev < 0 && s >= 0))) {
+      const double tc = t0 + sys.dt() * prev / (prev - s);
+      if (t_first < 0) t_first = tc;
+      t_last = tc;
+      ++out.crossings;
+    }
+    prev = s;
+    ke_t = std::max(ke_t, p.kinetic_energy_translational());
+    ke_r = std::max(ke_r, p.kinetic_energy_rotational());
+    if (fluid_on) out.p_max = std::max(out.p_max, max_abs(fluid.state.p));
+  }
+  out.period = out.crossings > 1 ? 2.0 * (t_last - t_first) / static_cast<double>(out.crossings - 1) : 0.0;
+  out.rot_over_trans = ke_r / ke_t;
+  if (fluid_on)
+    for (double w : fluid.state.inertia_weight) out.w_max = std::max(out.w_max, w);  // of the last step
+  return out;
+}
+}  // namespace
+
+TEST_CASE("drained regime: a layer's shear-wave speed is the fluid-off one times sqrt(m_d/(m_d + m_w))", "[verification]") {
+  const OneOmpThread one_thread;
+  // The fundamental shear resonance of a saturated layer on a rigid base (f_1 = V_s/(4 H) in 1-D)
+  // with the fluid off and drained (auto: every cell of the packed layer has eps_3D < 0.6, w = 0;
+  // and `drained`). The drained pore water rides with the disks' translation only, so every
+  // translational frequency scales by sqrt(m_d/(m_d + m_w)) (the same forces, the static state
+  // unchanged: the weight is not touched). The measure is dominated by translation: the mode's
+  // wavelength is 4 H = 42 d, so the disks' rotation follows the local rotation quasi-statically and
+  // its kinetic energy is of order (k r)^2 of the translational one (measured, reported). The
+  // prediction uses the model's own riding water sum m_i (1/f_i - 1) (the layer's top and wall cells
+  // are less dense than its interior: reported beside the mode-weighted ratio). 3 % is the issue's
+  // bound; the measured period is good to about dt/(10 periods) = 3e-4.
+  const Layer layer = settled_layer();
+  const Resonance off = layer_resonance(layer, false, FluidRegime::automatic);
+  const Resonance aut = layer_resonance(layer, true, FluidRegime::automatic);
+  const Resonance drn = layer_resonance(layer, true, FluidRegime::drained);
+  const double H = layer.height, vs_off = 4 * H / off.period;
+  char settle[40];
+  std::snprintf(settle, sizeof settle, "%.3g", layer.settle_speed);
+  std::string report = "layer 40 x 12 hex, 100 g, settled (largest speed " + std::string(settle) +
+                       " m/s): fluid off: period " + std::to_string(off.period) + " s (" + std::to_string(off.crossings) +
+                       " crossings), V_s = 4 H f = " + std::to_string(vs_off) + " m/s, KE_rot/KE_trans " +
+                       std::to_string(off.rot_over_trans) + "\n";
+  for (const Resonance* r : {&aut, &drn}) {
+    const double predicted = std::sqrt(r->m_disks / r->m_inertial), measured = off.period / r->period;
+    report += std::string("  ") + (r == &aut ? "auto" : "drained") + ": period " + std::to_string(r->period) + " s, V_s " +
+              std::to_string(4 * H / r->period) + " m/s; V_s/V_s,off = " + std::to_string(measured) +
+              " against sqrt(m_d/(m_d + m_w)) = " + std::to_string(predicted) + " (ratio " +
+              std::to_string(measured / predicted) + "; mode-weighted " + std::to_string(std::sqrt(r->modal_ratio)) +
+              ", with the grid's pore water " + std::to_string(std::sqrt(r->m_disks / (r->m_disks + r->m_pore))) +
+              "); largest cell w " + std::to_string(r->w_max) + ", max |p'| " + std::to_string(r->p_max) + " Pa\n";
+    CHECK(r->crossings >= 9);
+    CHECK(measured == Approx(predicted).epsilon(0.03));
+    // Against the mode-weighted mass ratio sum m phi^2/sum (m/f) phi^2 (phi the initial profile): the
+    // rotation's share of the mode's energy (0.2 %) is not scaled, 1e-4 of the ratio; 0.5 %.
+    CHECK(measured == Approx(std::sqrt(r->modal_ratio)).epsilon(0.005));
+    CHECK(r->w_max == 0.0);  // the layer is drained throughout
+  }
+  WARN(report);
+  CHECK(off.crossings >= 9);
+  CHECK(off.rot_over_trans < 0.01);  // dominated by translation
+  CHECK(layer.settle_speed < 1e-3 * 2e-5);  // at rest against the mode's velocity V0
+}
