@@ -202,16 +202,19 @@ ConsolidateReport run_consolidate(DemSystem& sys, const SlopeGeometry& g, const 
     const double off_by = std::max(std::fabs(rep.face_angle - rep.target_face_angle),
                                    std::fabs(rep.face_angle_surface_fit - rep.target_face_angle));
     if (off_by > p.face_angle_tolerance) {
-      char why[300];
+      // Either the carve did not anticipate the settlement, or the face slumped beyond it.
+      char why[400];
       if (g.carve.recorded)
-        std::snprintf(why, sizeof why, "carved at %.2f deg with carve_compensation = %s; re-carve with one-d or another angle "
-                      "(docs/models.md, \"Carving\")", g.params.carved_angle(), g.carve.compensation.c_str());
+        std::snprintf(why, sizeof why, "carved at %.2f deg with carve_compensation = %s", g.params.carved_angle(),
+                      g.carve.compensation.c_str());
       else
-        std::snprintf(why, sizeof why, "the carve predates carve_compensation; re-carve (docs/models.md, \"Carving\")");
+        std::snprintf(why, sizeof why, "the carve predates carve_compensation");
+      const std::string fix = "; re-carve (carve_compensation = one-d or an angle), or, if the face slumped beyond the 1-D "
+                              "settlement, strengthen the 500 g contact bonds (docs/models.md, \"Carving\")";
       char line[200];
       std::snprintf(line, sizeof line, "the face after this stage is outside slope_angle %.1f +- %.1f deg (face_angle_tolerance): ",
                     rep.target_face_angle, p.face_angle_tolerance);
-      log_warning(line + face_report_line(rep) + "; " + why);
+      log_warning(line + face_report_line(rep) + "; " + why + fix);
     }
   }
   return rep;
