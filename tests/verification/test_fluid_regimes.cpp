@@ -586,3 +586,145 @@ TEST_CASE("drained regime: a layer's shear-wave speed is the fluid-off one times
   CHECK(off.rot_over_trans < 0.01);  // dominated by translation
   CHECK(layer.settle_speed < 1e-3 * 2e-5);  // at rest against the mode's velocity V0
 }
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+struct Entering {
+  double dp_max = 0;      // largest change of p' in a cell between consecutive fluid steps, Pa
+  double p_max = 0;       // largest |p'|, Pa
+  double max_speed = 0;   // largest fluid speed, m/s
+  long band_cells = 0;    // cell-steps with 0 < w < 1
+  long steps = 0;
+  // Per cell crossing the band: the change of p' in the step where its w changed most, over the
+  // median change of that cell's p' over the 60 steps around it (a jump: >> 1).
+  double jump_ratio = 0, jump_dp = 0, jump_median = 0;
+  long crossings = 0;     // cell crossings of the band seen (w from 1 to 0 or back)
+};
+
+// A block of 8 x 8 d50 disks (columns 1.1 d apart with a +-0.04 d jitter, rows touching: eps_3D
+// 0.47-0.50, drained under auto) moved kinematically (positions and velocities prescribed, the
+// fluid two-way coupled to them) at v0, ramped in with a smoothstep over 20 ms, through a 10 x 4
+// grid of 4 d cells at 1000 g. It starts in cells (1..2, 1..2) and travels 1.25 cells, so the cells
+// ahead fill (eps_3D 1 -> 0.5) and those behind empty, each crossing the porosity band once.
+// dt_f = 1.7e-5 s (the default fluid step). (A lattice aligned with the cell faces crosses them in
+// step, and each crossing's area rate starts like sqrt(t): the jitter scatters those onsets.)
+Entering block_entering(const FluidRegimeParams& regime, double v0) {
+  const double h = 4 * kD, ramp = 0.02, travel = 1.25 * h, g = kG1000, dt_f = 1.7e-5;
+  DemSystem sys;
+  sys.gravity = {0.0, -g};
+  uint64_t id = 1;
+  for (long j = 0; j < 8; ++j)
+    for (long i = 0; i < 8; ++i) {
+      sys.particles.add(id, h + (i * 1.1 + 0.55 + 0.04 * std::sin(12.9898 * (id + 1) + 78.233 * j)) * kD, h + (j + 0.5) * kD,
+                        0.5 * kD, kRhoS);
+      ++id;
+    }
+  sys.particles.update_derived();
+  const std::vector<double> x0 = sys.particles.x;
+  Fluid fluid;
+  FluidParams fp = mhslide::testing::water_grid(0.0, 0.0, 10 * h, 4 * h, 10, 4);
+  fp.regime = regime;
+  fluid.initialize(fp, g);
+  Coupling cpl;
+  cpl.fluid_forces_on_particles(sys, fluid);
+  cpl.map_particles_to_fluid(sys, fluid);
+  fluid.state.eps_old = fluid.state.eps;
+  auto vel = [&](double t) { return v0 * smoothstep(t / ramp); };
+  auto disp = [&](double t) {
+    if (t >= ramp) return v0 * (0.5 * ramp + (t - ramp));
+    const double s = t / ramp;
+    return v0 * ramp * (s * s * s - 0.5 * s * s * s * s);
+  };
+  const double t_end = ramp + (travel - 0.5 * v0 * ramp) / v0;
+  const std::size_t nc = fluid.state.p.size();
+  std::vector<std::vector<float>> dp(nc), dw(nc);  // per cell and step: |change of p'|, |change of w|
+  std::vector<double> prev_p = fluid.state.p, prev_w(nc);
+  for (std::size_t c = 0; c < nc; ++c) prev_w[c] = fluid_inertia_weight(regime, fluid.state.eps[c]);
+  Entering out;
+  for (double t = dt_f; t <= t_end + 0.5 * dt_f; t += dt_f) {
+    const double X = disp(t), V = vel(t);
+    for (std::size_t i = 0; i < sys.particles.size(); ++i) {
+      sys.particles.x[i] = x0[i] + X;
+      sys.particles.vx[i] = V;
+    }
+    cpl.fluid_forces_on_particles(sys, fluid);  // drag rates at the new positions (the map's beta)
+    cpl.map_particles_to_fluid(sys, fluid);
+    fluid.step(dt_f);
+    const FluidState& s = fluid.state;
+    for (std::size_t c = 0; c < nc; ++c) {
+      const double d = std::fabs(s.p[c] - prev_p[c]), w = s.inertia_weight[c];
+      out.dp_max = std::max(out.dp_max, d);
+      out.band_cells += (w > 0 && w < 1);
+      dp[c].push_back(static_cast<float>(d));
+      dw[c].push_back(static_cast<float>(std::fabs(w - prev_w[c])));
+      if ((prev_w[c] > 0.5) != (w > 0.5)) ++out.crossings;
+      prev_w[c] = w;
+    }
+    prev_p = s.p;
+    out.p_max = std::max(out.p_max, max_abs(s.p));
+    out.max_speed = std::max(out.max_speed, fluid.max_speed());
+    ++out.steps;
+  }
+  // The jump measure, per cell whose w changed by more than 0.5 over the run.
+  const long ramp_steps = static_cast<long>(ramp / dt_f);
+  for (std::size_t c = 0; c < nc; ++c) {
+    long at = -1;
+    float most = 0, total = 0;
+    for (long k = ramp_steps; k < static_cast<long>(dw[c].size()); ++k) {
+      total += dw[c][k];
+      if (dw[c][k] > most) { most = dw[c][k]; at = k; }
+    }
+    if (at < 0 || total < 0.5f) continue;
+    std::vector<float> around;
+    for (long k = std::max(0L, at - 30); k < std::min(static_cast<long>(dp[c].size()), at + 31); ++k)
+      if (k != at) around.push_back(dp[c][k]);
+    std::nth_element(around.begin(), around.begin() + around.size() / 2, around.end());
+    const double med = std::max(1e-12, static_cast<double>(around[around.size() / 2]));
+    const double ratio = dp[c][at] / med;
+    if (ratio > out.jump_ratio) {
+      out.jump_ratio = ratio;
+      out.jump_dp = dp[c][at];
+      out.jump_median = med;
+    }
+  }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("auto regime: a dense block entering open water shows no p' jump as its cells change regime", "[verification]") {
+  const OneOmpThread one_thread;
+  // Two measures. (1) Per cell crossing the porosity band: the change of its p' in the step where
+  // its inertia weight w changed most, over the median change of its p' in the 60 steps around;
+  // auto's smoothstep spreads the crossing over about 4,000 steps, so that step is like its
+  // neighbours. The witness is the same run with the band shrunk to a step at eps_3D = 0.75: its
+  // switch step must stand out (the measure can see a jump). (2) The largest per-step change of p'
+  // anywhere: auto's may not exceed the dynamic regime's for the same motion (the blend adds no
+  // jump to what the pure forms do: the dynamic form's largest changes are the acoustic answer,
+  // rho_f c dv, to a disk's edge entering an open-water cell, whose displaced area grows like
+  // sqrt(t); the drained form diffuses them).
+  FluidRegimeParams aut, dyn, drn, hard;
+  dyn.regime = FluidRegime::dynamic;
+  drn.regime = FluidRegime::drained;
+  hard.drained_porosity = 0.75;
+  hard.dynamic_porosity = 0.75 + 1e-9;
+  const double v0 = 0.1;
+  const Entering a = block_entering(aut, v0), d = block_entering(dyn, v0), r = block_entering(drn, v0),
+                 k = block_entering(hard, v0);
+  std::string report = "dense block entering open water (8 x 8 d50 disks at 0.1 m/s, 1000 g, dt_f 1.7e-5 s):\n";
+  for (auto [name, e] : {std::pair<const char*, const Entering*>{"auto", &a}, {"dynamic", &d}, {"drained", &r}, {"step at 0.75", &k}}) {
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "  %-13s max |p'| %.4g Pa, largest per-step change %.4g Pa, max fluid speed %.4g m/s, cell-steps inside "
+                  "the band %ld of %ld, band crossings %ld; at the largest change of w: |dp'| %.3g Pa over the median %.3g "
+                  "Pa around it (ratio %.3g)\n",
+                  name, e->p_max, e->dp_max, e->max_speed, e->band_cells, e->steps * 40, e->crossings, e->jump_dp,
+                  e->jump_median, e->jump_ratio);
+    report += line;
+  }
+  WARN(report);
+  CHECK(a.crossings >= 4);  // cells ahead filled and behind emptied through the band
+  CHECK(a.band_cells > 1000);
+  CHECK(a.jump_ratio < 5.0);
+  CHECK(k.jump_ratio > 20.0);  // the witness: a step in w is a jump in p'
+  CHECK(a.dp_max <= d.dp_max);
+}
