@@ -112,7 +112,7 @@ std::string slurp_log(const std::string& path) {
 }
 }  // namespace
 
-TEST_CASE("carve-slope records carve_compensation, the carve angle and ds in /slope; consolidate reports the face", "[stage]") {
+TEST_CASE("carve-slope records carve_compensation, the carve angle and ds in /slope, and consolidate reports the face", "[stage]") {
   const auto dir = tiny_slope_dir();
   // The tiny case carves with the default (off): at slope_angle, nothing to anticipate.
   const SlopeGeometry off = read_slope((dir / "carve.h5").string());
