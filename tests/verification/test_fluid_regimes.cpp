@@ -728,3 +728,229 @@ TEST_CASE("auto regime: a dense block entering open water shows no p' jump as it
   CHECK(k.jump_ratio > 20.0);  // the witness: a step in w is a jump in p'
   CHECK(a.dp_max <= d.dp_max);
 }
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+// Terzaghi's degree of consolidation (one-way drainage, uniform initial excess pressure):
+// U(T) = 1 - sum 2/M^2 exp(-M^2 T), M = pi (2m + 1)/2; and the excess pressure p/p0 at z/H from
+// the drained top (z = 0 at the top).
+double terzaghi_U(double T) {
+  if (T <= 0) return 0.0;
+  double s = 0;
+  for (int m = 0; m < 2000; ++m) {
+    const double M = kPi * (2 * m + 1) / 2;
+    const double term = 2 / (M * M) * std::exp(-M * M * T);
+    s += term;
+    if (term < 1e-16) break;
+  }
+  return std::max(0.0, 1.0 - s);
+}
+double terzaghi_p(double T, double z_over_H) {
+  if (T <= 0) return 1.0;
+  double s = 0;
+  for (int m = 0; m < 2000; ++m) {
+    const double M = kPi * (2 * m + 1) / 2;
+    const double term = 2 / M * std::sin(M * z_over_H) * std::exp(-M * M * T);
+    s += term;
+    if (std::exp(-M * M * T) < 1e-16) break;
+  }
+  return s;
+}
+
+// A column of 8 x 24 touching d50 disks (square lattice, linear Table 1 contacts K_n 6e8 N/m,
+// r = 0.1) between frictional side walls on a floor, under a piston: a top wall of mass M_p pressed
+// down by a load F(t) = dsigma W smoothstep(t/t_r) (M_p dv/dt = R - F, R the disks' push on it).
+// Zero gravity: the lattice starts touching, at rest, free of force. The disks keep their order.
+struct ColumnRun {
+  double compression = 0;           // of the fluid domain's height [y0, y1] at the end, m
+  double p_ramp = 0;                // largest |p'| at the ramp's end, Pa
+  double eps = 0, beta = 0;         // the cells' mean porosity and beta (at the first fluid step)
+  std::vector<double> t, c;         // compression history
+  std::vector<std::vector<double>> p_rows;  // per sample: the rows' mean p' (bottom up)
+  double dt = 0, dt_f = 0;
+};
+constexpr long kColX = 8, kColY = 24;
+// The fluid grid's faces cut every row of disks 0.3095 d above its centre, where a horizontal
+// line's solid fraction is the lattice's pi/4: compressing the column then changes a cell's solid
+// fraction at the rate phi_2D times the strain rate, as in a packing that is not aligned with the
+// grid. (Faces along the disks' edges, a lattice aligned with the grid, see no area cross them until
+// the displacement's caps grow like u^1.5: the water then sees almost none of the strain.)
+constexpr double kFaceOffset = 0.309495;
+double column_y0() { return (0.5 + kFaceOffset) * kD; }
+double column_y1() { return column_y0() + 22 * kD; }  // 11 cells of 2 d
+// Downward displacement at height Y (in the initial configuration), linear between the rows' means.
+double column_displacement(const DemSystem& sys, double Y) {
+  const long j = std::clamp(static_cast<long>(std::floor(Y / kD - 0.5)), 0L, kColY - 2);
+  auto row = [&](long r) {
+    double u = 0;
+    for (long i = 0; i < kColX; ++i) u += (r + 0.5) * kD - sys.particles.y[static_cast<std::size_t>(r * kColX + i)];
+    return u / kColX;
+  };
+  const double a = Y / kD - 0.5 - static_cast<double>(j);
+  return (1 - a) * row(j) + a * row(j + 1);
+}
+
+ColumnRun run_column(bool fluid_on, double dsigma, double t_r, double t_end, double mu, long nc, double sample_every) {
+  DemSystem sys;
+  sys.settings.threads = 1;
+  sys.settings.sort_particles = false;
+  sys.settings.jiang = elastic_law(6e8, 4e8, 0.1);
+  sys.gravity = {0.0, 0.0};
+  const double W = kColX * kD;
+  add_square_lattice(sys.particles, 0.0, 0.0, kColX, kColY, kD, kRhoS);
+  sys.walls = make_box_walls(0.0, W, 0.0, kColY * kD, true);  // walls[3]: the piston
+  sys.initialize();
+  Fluid fluid;
+  Coupling cpl;
+  FluidParams fp = mhslide::testing::water_grid(0.0, column_y0(), W, column_y1() - column_y0(), 4, 11);
+  fp.properties.viscosity = mu;
+  fp.boundary[kBottom].kind = BoundaryKind::impervious;
+  fp.boundary[kLeft].kind = BoundaryKind::impervious;
+  fp.boundary[kRight].kind = BoundaryKind::impervious;
+  fp.max_excess_pressure = 20 * dsigma;  // (the default 2 rho_s |g| H is 0 at zero gravity)
+  if (fluid_on) fluid.initialize(fp, 0.0);
+  HandCoupled run{sys, fluid_on ? &fluid : nullptr, &cpl, nc};
+  run.start();
+  ColumnRun out;
+  out.dt = sys.dt();
+  out.dt_f = nc * sys.dt();
+  const double Mp = 8 * disk_mass(0.5 * kD, kRhoS);  // the piston: as heavy as a row of disks
+  double vp = 0, next_sample = 0;
+  const long steps = static_cast<long>(t_end / sys.dt()), ramp_steps = static_cast<long>(t_r / sys.dt());
+  const double y0 = column_y0(), y1 = column_y1();
+  for (long k = 1; k <= steps; ++k) {
+    sys.walls[3].velocity = {0.0, vp};
+    const bool fluid_step = run.step();
+    if (fluid_on && fluid_step && run.fluid_steps == 1) {
+      const FluidState& s = fluid.state;
+      for (std::size_t c = 0; c < s.eps.size(); ++c) { out.eps += s.eps[c]; out.beta += s.beta[c]; }
+      out.eps /= static_cast<double>(s.eps.size());
+      out.beta /= static_cast<double>(s.eps.size());
+    }
+    const double F = dsigma * W * smoothstep(static_cast<double>(k) / ramp_steps);
+    vp += sys.dt() * (sys.walls[3].reaction.y - F) / Mp;
+    if (!fluid_on && k > ramp_steps) {  // the static response: relax to rest
+      sys.settings.local_damping = 0.7;
+      vp *= 0.99;
+    }
+    if (fluid_on && k == ramp_steps) out.p_ramp = max_abs(fluid.state.p);
+    if (sample_every > 0 && sys.time >= next_sample) {
+      next_sample += sample_every;
+      out.t.push_back(sys.time);
+      out.c.push_back(column_displacement(sys, y1) - column_displacement(sys, y0));
+      if (fluid_on) {
+        const FluidState& s = fluid.state;
+        std::vector<double> rows(static_cast<std::size_t>(s.ny), 0.0);
+        for (long j = 0; j < s.ny; ++j)
+          for (long i = 0; i < s.nx; ++i) rows[static_cast<std::size_t>(j)] += s.p[s.cell(i, j)] / static_cast<double>(s.nx);
+        out.p_rows.push_back(rows);
+      }
+    }
+  }
+  out.compression = column_displacement(sys, y1) - column_displacement(sys, y0);
+  return out;
+}
+}  // namespace
+
+TEST_CASE("consolidation: a column with an impervious bottom against Terzaghi's solution", "[verification]") {
+  const OneOmpThread one_thread;
+  // The column above, saturated: the fluid grid (4 x 11 cells of 2 d, every cell holding two
+  // lattice periods: eps_3D 0.403, drained under auto) spans H = 22 d of it, with an impervious
+  // bottom and sides and p' = 0 at the top (the rows above and below it are dry: they compress at
+  // once and are not measured). Water of viscosity 15 Pa s, so that consolidation is slow against
+  // the skeleton's own waves (t_90 = 16 ms against H/c_drained = 0.34 ms) and t_90 spans about
+  // 1,000 fluid steps of run_coupled's default interval. The piston's load rises to dsigma = 0.2 MPa
+  // over t_r = 2 ms (a C1 ramp, about 8 undrained periods of piston and column: no ringing). The
+  // compression of the grid's height against Terzaghi's one-way drainage solution for the same ramp
+  // (Duhamel's integral of the step response), and the isochrones p'(z, t).
+  //
+  // The model's consolidation coefficient. The drained water's Darcy flux relative to the skeleton
+  // is q = -(eps^2/beta) grad p' (the mobility k/gamma_w), its storage eps/K_f. The 2D disks read as
+  // spheres (PHYSICS.md 5) change two factors of Biot's theory: the disks receive pressure and drag
+  // forces of a_f grad p' per volume with a_f = phi_2D/phi_3D (1.316 here: the sphere_to_disk
+  // mapping, test "force balance"), and a skeleton strain e changes the fluid's volume by a_s e with
+  // a_s = 1 + phi_3D/2 (1.30: eps_3D = 1 - 0.857 (1 - eps_2D)^1.5 changes 1.5 phi_3D/phi_2D times as
+  // fast as the 2D solid fraction). With sigma = M e + a_f p' at constant total stress, the storage
+  // equation is (eps/K_f + a_s a_f/M) dp'/dt = (eps^2/beta) d2p'/dz2:
+  //   c_v = (eps^2/beta) / (eps/K_f + a_s a_f/M),
+  // 1/1.82 of the textbook k M/gamma_w (reported beside it). The undrained compression is the share
+  // M/(M + a_f a_s K_f/eps) = 6 % of the final one, and the undrained p' = a_s dsigma/(M S) = 0.71
+  // dsigma. M is the skeleton's own 1-D constrained modulus measured with the fluid off: the same
+  // piston ramp, then relaxed to rest (local damping), M = dsigma H/s_inf from the grid height's
+  // compression s_inf (the square lattice's columns of springs: M = K_n).
+  const double dsigma = 2e5, t_r = 0.002, mu = 15.0, H = column_y1() - column_y0();
+  CoupledRunParams defaults;
+  DemSystem probe;
+  probe.settings.jiang = elastic_law(6e8, 4e8, 0.1);
+  probe.particles.add(1, 0.0, 0.0, 0.5 * kD, kRhoS);
+  probe.initialize();
+  const long nc = choose_coupling_interval(defaults, probe.dt());
+  const ColumnRun off = run_column(false, dsigma, t_r, 0.03, mu, nc, 0);
+  const double s_inf = off.compression, M = dsigma * H / s_inf;
+  // The model's c_v from the cells at rest (the slip of the consolidation flow is 0.05 m/s at most:
+  // Re_p 0.025, Ergun's viscous term to 1e-4).
+  const FluidProperties water{kRhoF, mu};
+  const double eps = porosity_3d_from_2d(1 - kPi / 4), beta = (1 - eps) * drag_ergun_wen_yu(water, eps, kD, 0.0);
+  const double phi2 = kPi / 4, phi3 = 1 - eps, a_f = phi2 / phi3, a_s = 1 + 0.5 * phi3, K_f = 2.2e9;
+  const double mob = eps * eps / beta, storage = eps / K_f + a_s * a_f / M;
+  const double cv = mob / storage, cv_textbook = mob * M;
+  const double kappa = M / (M + a_f * a_s * K_f / eps), p0 = dsigma * a_s / (M * storage);
+  const double t90 = 0.848 * H * H / cv;
+  const ColumnRun on = run_column(true, dsigma, t_r, 1.6 * t90, mu, nc, 0.1 * H * H / cv / 20);
+  // The reference for the ramp: compression/s_inf = int s_step(t - tau) dlambda(tau) with s_step =
+  // kappa + (1 - kappa) U(c_v t/H^2), lambda = smoothstep(tau/t_r); p' likewise.
+  auto ramp_integral = [&](double t, auto&& step) {
+    const int n = 200;
+    double sum = 0;
+    const double te = std::min(t, t_r);
+    for (int k = 0; k < n; ++k) {
+      const double tau = (k + 0.5) * te / n, s01 = tau / t_r;
+      sum += step(t - tau) * 6 * s01 * (1 - s01) / t_r * te / n;
+    }
+    return sum;
+  };
+  std::string table = "consolidation: T_v, U measured, Terzaghi (model c_v), Terzaghi (textbook k M/gamma_w, no undrained share)\n";
+  double worst = 0, worst_iso = 0, T_last = 0;
+  for (std::size_t k = 0; k < on.t.size(); ++k) {
+    const double t = on.t[k], T = cv * t / (H * H);
+    if (T < 0.05) continue;
+    const double U = on.c[k] / s_inf;
+    const double Ur = ramp_integral(t, [&](double x) { return kappa + (1 - kappa) * terzaghi_U(cv * x / (H * H)); });
+    const double Un = ramp_integral(t, [&](double x) { return terzaghi_U(cv_textbook * x / (H * H)); });
+    worst = std::max(worst, std::fabs(U - Ur));
+    T_last = T;
+    double iso = 0;
+    for (std::size_t j = 0; j < on.p_rows[k].size(); ++j) {
+      const double z = (H - (j + 0.5) * H / on.p_rows[k].size()) / H;  // from the drained top
+      const double pr = p0 * ramp_integral(t, [&](double x) { return terzaghi_p(cv * x / (H * H), z); });
+      iso = std::max(iso, std::fabs(on.p_rows[k][j] - pr) / p0);
+    }
+    if (T >= 0.1) worst_iso = std::max(worst_iso, iso);
+    if (k % 20 == 0) {
+      char line[160];
+      std::snprintf(line, sizeof line, "  %.3f  %.4f  %.4f  %.4f   (isochrone worst %.4f p0)\n", T, U, Ur, Un, iso);
+      table += line;
+    }
+  }
+  char head[800];
+  std::snprintf(head, sizeof head,
+                "consolidation, 8 x 24 column, fluid over H = %.4g m, mu_f %.3g Pa s: dsigma %.4g Pa, fluid-off s_inf %.4g m, "
+                "M %.4g Pa (K_n 6e8), eps_3D %.4f (cells %.4f), beta %.4g (cells %.4g), k/gamma_w = eps^2/beta %.4g m^2/(Pa s), "
+                "a_f %.4f, a_s %.4f; c_v %.4g m^2/s (textbook k M/gamma_w %.4g: ratio %.3f), undrained share %.4f; t_90 %.4g s "
+                "= %.0f fluid steps (n_c %ld, dt_f %.3g s); largest |p'| at the ramp's end %.4g Pa (undrained p0 %.4g)\n",
+                H, mu, dsigma, s_inf, M, eps, on.eps, beta, on.beta, mob, a_f, a_s, cv, cv_textbook, cv_textbook / cv, kappa,
+                t90, t90 / on.dt_f, nc, on.dt_f, on.p_ramp, p0);
+  WARN(head << table << "worst |U - U_ref| " << worst << ", worst isochrone |p' - p'_ref|/p0 (T >= 0.1) " << worst_iso);
+  CHECK(T_last > 1.2);
+  CHECK(t90 / on.dt_f >= 50);
+  CHECK(on.eps == Approx(eps).epsilon(1e-6));
+  CHECK(on.beta == Approx(beta).epsilon(1e-3));
+  CHECK(M == Approx(6e8).epsilon(0.02));
+  // Tolerances: U within 0.02 and the isochrones within 0.03 p0 (from T = 0.1, when the drained
+  // top's boundary layer, 2 sqrt(T) H, spans 7 of the 11 cells). Expected departures: the grid's
+  // 11 cells (the first mode's decay rate to 0.2 %), the rows' displacement moving the faces' line
+  // solid fraction off pi/4 (by 1 % at the top row), the skeleton's inertia (H/c_drained = 2 % of
+  // t_90), the piston's (its load follows F to 1e-3 after the ramp).
+  CHECK(worst < 0.02);
+  CHECK(worst_iso < 0.03);
+}
