@@ -309,7 +309,7 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
   // The disks [b, e) of one chunk: their forces, and the Magnus reaction into the chunk's
   // buffer (rows [lo, hi]).
   auto force_chunk = [&](long b, long e, std::vector<ForceSums>& buf, long lo, double& max_ratio, std::size_t& above,
-                         std::size_t& counted) {
+                         std::size_t& counted, double& max_rate) {
     ForceSums* sums = buf.data();  // indexed by c - lo nx
     const long off = lo * nx;
     constexpr long kBlock = 128;
@@ -352,6 +352,7 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
         double kd = drag ? drag_force_coefficient(law, fp, EPS[c], d, w) : 0.0;
         if (model_b) kd /= EPS[c];
         ext_k[i] = kd * rate_per_k;
+        max_rate = std::max(max_rate, ext_k[i] * ext_if[i]);
         ext_ux[i] = ux;
         ext_uy[i] = uy;
         sums[c - off].v += vs;
@@ -418,9 +419,9 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
     }
   };
 
-  double max_ratio = 0.0;
+  double max_ratio = 0.0, max_rate = 0.0;
   std::size_t above = 0, counted = 0;
-#pragma omp parallel num_threads(sys.threads()) reduction(max : max_ratio) reduction(+ : above, counted)
+#pragma omp parallel num_threads(sys.threads()) reduction(max : max_ratio, max_rate) reduction(+ : above, counted)
   {
 #pragma omp for schedule(dynamic, 1)
     for (long chunk = 0; chunk < nchunks; ++chunk) {
@@ -438,7 +439,7 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
       band_[2 * chunk + 1] = hi;
       std::vector<ForceSums>& buf = force_chunks_[static_cast<std::size_t>(chunk)];
       zero_rows(buf, lo, hi, nx);
-      force_chunk(b, e, buf, lo, max_ratio, above, counted);
+      force_chunk(b, e, buf, lo, max_ratio, above, counted, max_rate);
     }  // (implied barrier: every chunk is in before the sums)
     // Reaction of the explicit forces (Magnus, both models): f = (1 - eps) sum F_i / sum V_i (the
     // drag part is in beta, the Model B Archimedes part in closed form in the fluid); with the
@@ -463,6 +464,7 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
     }
   }
   report.magnus_max_ratio = max_ratio;
+  report.max_drag_rate = max_rate;
   report.magnus_fraction_above_005 = counted ? static_cast<double>(above) / counted : 0.0;
 }
 

@@ -34,6 +34,9 @@ struct CouplingReport {
   double min_porosity = 1, max_porosity = 0;
   double magnus_max_ratio = 0;       // max |F_M|/W over the disks at the last update
   double magnus_fraction_above_005 = 0;
+  // Largest drag rate f k over the disks at the last update (1/s): the disks relax toward a fluid
+  // velocity held for a fluid step, so run_coupled keeps dt_f <= 1/(f k)max (docs/fluid.md).
+  double max_drag_rate = 0;
 };
 
 class Coupling {

@@ -41,11 +41,15 @@ const std::vector<double>* HistoryTable::find(const std::string& name) const {
   return nullptr;
 }
 
-long choose_coupling_interval(const CoupledRunParams& p, double dem_dt) {
+long choose_coupling_interval(const CoupledRunParams& p, double dem_dt, double max_drag_rate) {
   if (p.coupling_interval > 0) return p.coupling_interval;
-  // PHYSICS.md section 5: acoustics and drag are implicit, so the limits are the advective CFL
-  // (checked at run time) and dt_f <= 1/(20 f_m) while shaking.
-  return std::max(1L, static_cast<long>(std::floor(p.max_fluid_step / dem_dt)));
+  // docs/fluid.md, "Time-step limits": acoustics and drag are implicit within each solver, so the
+  // limits are dt_f <= 1/(20 f_m) while shaking (the input's resolution), the advective CFL
+  // (checked at run time), and the drag relaxation of the exchange: the disks relax toward a fluid
+  // velocity held for a fluid step at the rate f k, which dt_f <= 1/(f k)max keeps below one e-fold.
+  double limit = p.max_fluid_step;
+  if (max_drag_rate > 0) limit = std::min(limit, 1.0 / max_drag_rate);
+  return std::max(1L, static_cast<long>(std::floor(limit / dem_dt)));
 }
 
 namespace {
@@ -416,6 +420,7 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       coupling->map_particles_to_fluid(sys, *fluid);
       fluid->state.eps_old = fluid->state.eps;  // start from rest: no porosity change yet
       coupling->fluid_forces_on_particles(sys, *fluid);
+      L.coupling_interval = choose_coupling_interval(p, dt, coupling->report.max_drag_rate);
     }
     start_monitoring(sys, fluid, p, N, rep.monitoring);
   }
@@ -494,9 +499,10 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       if (p.coupling_interval > 0) {
         L.coupling_interval = p.coupling_interval;
       } else if (motion.active(sys.time + L.coupling_interval * dt) || (motion.enabled() && sys.time < motion.end_time())) {
-        L.coupling_interval = choose_coupling_interval(p, dt);
+        L.coupling_interval = choose_coupling_interval(p, dt, coupling->report.max_drag_rate);
       } else {
-        const double limit = std::min(p.max_fluid_step_quiet, p.fluid_cfl * fluid->advective_time_step_limit());
+        double limit = std::min(p.max_fluid_step_quiet, p.fluid_cfl * fluid->advective_time_step_limit());
+        if (coupling->report.max_drag_rate > 0) limit = std::min(limit, 1.0 / coupling->report.max_drag_rate);
         L.coupling_interval = std::max(1L, static_cast<long>(std::floor(limit / dt)));
       }
       if (fluid->advective_time_step_limit() < dt_f)

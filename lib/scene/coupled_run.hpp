@@ -147,7 +147,8 @@ struct CoupledRunReport {
 // Thrown when stop_after_checkpoint asks the loop to stop after writing a checkpoint.
 struct StopRequested {};
 
-long choose_coupling_interval(const CoupledRunParams& p, double dem_dt);
+// n_c from the input's resolution and the drag relaxation (max_drag_rate: Coupling's report, 1/s).
+long choose_coupling_interval(const CoupledRunParams& p, double dem_dt, double max_drag_rate = 0.0);
 
 // Runs the loop. If resume is given (a checkpoint's loop state and report read by
 // read_checkpoint), the run continues from it; write_checkpoint(report, fluid) is called at each
