@@ -39,7 +39,8 @@ int main(int argc, char** argv) {
   CoupledRunParams p;
   DemSettings settings;
   std::string fluid_switch = "on", drag_law = "ergun-wen-yu", mapping = "sphere-to-disk", fluid_model = "A", frames = "5,12,15,50,500,2000";
-  std::string shaking_switch = "on";
+  std::string shaking_switch = "on", fluid_regime = "auto";
+  std::string boundary_kind[4] = {"static", "static", "static", "static"};
   double sea_level = -1.0;
   bool resume = false;
   ToolSpec spec{"shake-couple",
@@ -66,6 +67,32 @@ int main(int argc, char** argv) {
     ps.choice("force_mapping", mapping, "2D/3D force mapping (PHYSICS.md 6)", {"sphere-to-disk", "conservative"});
     ps.choice("fluid_model", fluid_model, "Locally averaged equations: A (-eps grad p, pressure force on the disks) or B "
               "(-grad p, drag over eps; docs/fluid.md)", {"A", "B"});
+    ps.choice("fluid_regime", fluid_regime,
+              "Fluid momentum form: auto (drained below drained_porosity, dynamic above dynamic_porosity, blended "
+              "between), dynamic (full locally averaged equations everywhere), drained (no fluid inertia wherever there "
+              "is solid); docs/fluid.md, \"Regimes\"", {"auto", "dynamic", "drained"});
+    ps.real("drained_porosity", p.fluid_params.regime.drained_porosity, "-",
+            "3D porosity at and below which a cell is drained (auto; the packed slope is near 0.40)", 0.0, 1.0);
+    ps.real("dynamic_porosity", p.fluid_params.regime.dynamic_porosity, "-",
+            "3D porosity at and above which a cell keeps the full fluid inertia (auto)", 0.0, 1.0);
+    {
+      const char* side_names[4] = {"left", "right", "bottom", "top"};
+      for (int side = 0; side < 4; ++side) {
+        const std::string n = side_names[side];
+        ps.choice("fluid_boundary_" + n, boundary_kind[side],
+                  "Fluid boundary on the " + n + " side: static (p' = 0, the hydraulic pressure), excess (p' = fluid_" + n +
+                      "_excess_pressure: seepage, heave) or impervious (no flow)",
+                  {"static", "excess", "impervious"});
+        ps.real("fluid_" + n + "_excess_pressure", p.fluid_params.boundary[side].excess_pressure, "Pa",
+                "Excess pore pressure imposed on the " + n + " side when fluid_boundary_" + n + " = excess", -1e12, 1e12);
+      }
+    }
+    ps.real("max_excess_pressure", p.fluid_params.max_excess_pressure, "Pa",
+            "|p'| above this stops the run with exit 1 (0: twice the weight of a grain column as tall as the fluid domain)",
+            0.0, 1e15);
+    ps.real("max_fluid_speed", p.fluid_params.max_fluid_speed, "m/s", "A fluid speed above this stops the run with exit 1",
+            1e-6, 1e9);
+    declare_monitoring(ps, p.monitoring);  // soil_porosity, monitor_row_length, lockin_profile_points
     ps.flag("exact_porosity", p.coupling.exact_porosity, "Porosity from exact disk-cell overlap areas (else the subsample)");
     ps.integer("porosity_subsample", p.coupling.subsample, "-", "n x n points per disk for the subsampled porosity", 1, 64);
     ps.real("fluid_x0", p.fluid_params.x0, "m", "Left edge of the fluid domain (model)", -1e4, 1e4);
@@ -106,6 +133,20 @@ int main(int argc, char** argv) {
     p.coupling.mapping = mapping == "conservative" ? ForceMapping::conservative : ForceMapping::sphere_to_disk;
     p.fluid_params.model = fluid_model == "B" ? FluidModel::B : FluidModel::A;
     p.checkpoint_path = checkpoint_path_for(ctx.out_path);
+    p.fluid_params.regime.regime = parse_fluid_regime(fluid_regime);
+    if (!(p.fluid_params.regime.drained_porosity < p.fluid_params.regime.dynamic_porosity))
+      throw InputError("drained_porosity must be below dynamic_porosity (the band in which the two forms blend)");
+    const char* side_label[4] = {"left", "right", "bottom", "top"};
+    for (int side = 0; side < 4; ++side) {
+      auto& b = p.fluid_params.boundary[side];
+      b.kind = boundary_kind[side] == "impervious" ? BoundaryKind::impervious : BoundaryKind::pressure;
+      if (boundary_kind[side] == "static") {
+        if (b.excess_pressure != 0.0)
+          throw InputError(std::string("fluid_") + side_label[side] + "_excess_pressure is set on a static side: set fluid_boundary_" +
+                           side_label[side] + " = excess to impose it");
+        b.excess_pressure = 0.0;
+      }
+    }
     const bool resuming = resume && std::filesystem::exists(p.checkpoint_path);
     if (resume && !resuming) log_info("shake-couple: no checkpoint at " + p.checkpoint_path + "; starting from --in");
     DemSystem sys;
