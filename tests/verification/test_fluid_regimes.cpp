@@ -954,3 +954,198 @@ TEST_CASE("consolidation: a column with an impervious bottom against Terzaghi's 
   CHECK(worst < 0.02);
   CHECK(worst_iso < 0.03);
 }
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+// A fixed bed of uniform eps_3D = 0.4 (d50 grains at rest, beta = (1 - eps) k_Ergun(|u|) refreshed
+// every step) on a 20 x 4 grid of 0.5 x 0.1 m at 1 g, stepped with dt_f = 0.01 s to steady state.
+struct FixedBed {
+  Fluid fluid;
+  long steps = 0;
+  double change = 1;
+};
+void run_fixed_bed(FixedBed& b, const FluidParams& fp, double eps) {
+  b.fluid.initialize(fp, kStandardGravity);
+  FluidState& s = b.fluid.state;
+  std::fill(s.eps.begin(), s.eps.end(), eps);
+  s.eps_old = s.eps;
+  std::vector<double> prev_u = s.u, prev_v = s.v;
+  for (; b.steps < 5000 && b.change > 1e-12; ++b.steps) {
+    for (long j = 0; j < s.ny; ++j)
+      for (long i = 0; i < s.nx; ++i) {
+        const double uc = 0.5 * (s.u[s.uface(i, j)] + s.u[s.uface(i + 1, j)]);
+        const double vc = 0.5 * (s.v[s.vface(i, j)] + s.v[s.vface(i, j + 1)]);
+        s.beta[s.cell(i, j)] = (1 - eps) * drag_ergun_wen_yu(b.fluid.params.properties, eps, kD, std::hypot(uc, vc));
+      }
+    b.fluid.step(0.01);
+    double ch = 0;
+    for (std::size_t k = 0; k < prev_u.size(); ++k) ch = std::max(ch, std::fabs(s.u[k] - prev_u[k]));
+    for (std::size_t k = 0; k < prev_v.size(); ++k) ch = std::max(ch, std::fabs(s.v[k] - prev_v[k]));
+    b.change = ch / std::max(std::max(max_abs(s.u), max_abs(s.v)), 1e-300);
+    prev_u = s.u;
+    prev_v = s.v;
+  }
+}
+}  // namespace
+
+TEST_CASE("fluid boundaries: an excess pressure on the left drives the Darcy flux to a static right side between impervious top and bottom",
+          "[verification]") {
+  const OneOmpThread one_thread;
+  // Left side p' = p_L, right side p' = 0 (static pressure), top and bottom impervious: the flow
+  // through the uniform bed is 1-D and horizontal, p' linear from p_L at x = 0 to 0 at x = L, and the
+  // superficial velocity U solves Ergun's p_L/L = A U + B U^2 (A = 150 (1-eps)^2 mu/(eps^3 d^2), B =
+  // 1.75 (1-eps) rho/(eps^3 d)). p_L = 1 Pa over L = 0.5 m: Re_sup ~ 1. Tolerances: U within 1 % (the
+  // issue's Ergun bound is 2 %; steady and 1-D, the scheme's only error is round-off and the 1e-12
+  // stopping change); the p' profile's end values, extrapolated from the last two cells, within
+  // 1e-6 p_L of the sides' values; no flow through the impervious faces (exactly 0); inflow =
+  // outflow to 1e-9. Every regime (eps = 0.4: auto is drained here).
+  const double L = 0.5, Hb = 0.1, eps = 0.4, p_L = 1.0;
+  const double A = 150.0 * (1 - eps) * (1 - eps) * 1e-3 / (eps * eps * eps * kD * kD);
+  const double B = 1.75 * (1 - eps) * kRhoF / (eps * eps * eps * kD);
+  const double i_x = p_L / L, U_ergun = (-A + std::sqrt(A * A + 4 * B * i_x)) / (2 * B);
+  std::string report;
+  for (FluidRegime regime : {FluidRegime::automatic, FluidRegime::dynamic, FluidRegime::drained}) {
+    FluidParams fp = mhslide::testing::water_grid(0.0, 0.0, L, Hb, 20, 4);
+    fp.regime.regime = regime;
+    fp.boundary[kLeft].excess_pressure = p_L;  // kind pressure (the default), excess p_L
+    fp.boundary[kBottom].kind = BoundaryKind::impervious;
+    fp.boundary[kTop].kind = BoundaryKind::impervious;
+    FixedBed b;
+    run_fixed_bed(b, fp, eps);
+    const FluidState& s = b.fluid.state;
+    REQUIRE(b.change <= 1e-12);
+    double U_min = 1e300, U_max = -1e300, v_wall = 0, in = 0, out = 0, end_left = 0, end_right = 0;
+    for (long j = 0; j < s.ny; ++j) {
+      for (long i = 0; i <= s.nx; ++i) {
+        U_min = std::min(U_min, eps * s.u[s.uface(i, j)]);
+        U_max = std::max(U_max, eps * s.u[s.uface(i, j)]);
+      }
+      in += eps * s.rho[s.cell(0, j)] * s.u[s.uface(0, j)] * s.dy;
+      out += eps * s.rho[s.cell(s.nx - 1, j)] * s.u[s.uface(s.nx, j)] * s.dy;
+      // p' extrapolated to the sides from the two nearest cells.
+      end_left = std::max(end_left, std::fabs(1.5 * s.p[s.cell(0, j)] - 0.5 * s.p[s.cell(1, j)] - p_L));
+      end_right = std::max(end_right, std::fabs(1.5 * s.p[s.cell(s.nx - 1, j)] - 0.5 * s.p[s.cell(s.nx - 2, j)]));
+    }
+    for (long i = 0; i < s.nx; ++i) v_wall = std::max({v_wall, std::fabs(s.v[s.vface(i, 0)]), std::fabs(s.v[s.vface(i, s.ny)])});
+    char line[300];
+    std::snprintf(line, sizeof line,
+                  "  %s: %ld steps, U %.6g..%.6g m/s against Ergun %.6g (Re_sup %.3f), p' at the sides off by %.2e (left, "
+                  "p_L) and %.2e Pa (right, static), |v| on the impervious faces %.1e, (in - out)/in %.1e\n",
+                  fluid_regime_name(regime), b.steps, U_min, U_max, U_ergun, kRhoF * U_ergun * kD / 1e-3, end_left, end_right,
+                  v_wall, (in - out) / in);
+    report += line;
+    CHECK(U_min == Approx(U_ergun).epsilon(0.01));
+    CHECK(U_max == Approx(U_ergun).epsilon(0.01));
+    CHECK(end_left < 1e-6 * p_L);
+    CHECK(end_right < 1e-6 * p_L);
+    CHECK(v_wall == 0.0);
+    CHECK(std::fabs(in - out) < 1e-9 * in);
+  }
+  WARN("fluid boundaries, horizontal seepage (p_L = 1 Pa on the left, static right, impervious top and bottom):\n" << report);
+}
+
+TEST_CASE("fluid boundaries: a closed impervious box keeps its water, which the compacting porosity compresses", "[verification]") {
+  const OneOmpThread one_thread;
+  // The prescribed porosity patch of test "mass balance": eps(x, y, t) = 0.45 - 0.01 sin^2(pi 200 t)
+  // exp(-r^2/(0.04 m)^2) about the centre of a 0.2 x 0.2 m grid (8 x 8) at 1000 g, beta = (1 - eps)
+  // k_Ergun toward grains at rest, 400 steps of 1e-5 s, with every side impervious. No water may
+  // cross a side (the boundary faces' velocities are exactly 0) and the box's water mass is
+  // conserved: per step to the pressure equation's linearisation (the fluid's own residual, 1e-10)
+  // and over the run to the equation of state's departure from it, (q/K)^2/2 per cell and step
+  // (q the step's pressure increment; summed, 3e-8 here: p'/K_f reaches 1e-3). The water must then
+  // take the pore volume's change by compression: p' = K_f (sum eps_0 rho_h - sum eps rho_h)/sum eps
+  // rho_h with p' nearly uniform (the pressure diffuses over the box in 1e-7 s, drained, or crosses it
+  // acoustically in 1.4e-4 s, dynamic): the mean p' within 1 % of that, its spread within 2 %. The
+  // same patch with the default static sides lets the water go (p' far smaller: reported). The
+  // pressure-gradient force the coupling gives a disk in a cell next to an impervious side takes the
+  // cell's own value beyond it (zero normal gradient): with the nearly uniform p', below 1e-3 of the
+  // p'/(dx/2) a static side would give.
+  const double g = kG1000, d = kD;
+  std::string report;
+  for (FluidRegime regime : {FluidRegime::automatic, FluidRegime::dynamic, FluidRegime::drained}) {
+    for (bool closed : {true, false}) {
+      FluidParams fp = mhslide::testing::water_grid(0.0, 0.0, 0.2, 0.2, 8, 8);
+      fp.regime.regime = regime;
+      if (closed)
+        for (Side side : {kLeft, kRight, kBottom, kTop}) fp.boundary[side].kind = BoundaryKind::impervious;
+      fp.max_excess_pressure = 1e8;  // a sealed box: the compression is real
+      Fluid fluid;
+      fluid.initialize(fp, g);
+      FluidState& s = fluid.state;
+      auto eps_at = [&](long i, long j, double t) {
+        const double x = s.cell_x(i) - 0.1, y = s.cell_y(j) - 0.1;
+        return 0.45 - 0.01 * std::pow(std::sin(kPi * 200.0 * t), 2) * std::exp(-(x * x + y * y) / (0.04 * 0.04));
+      };
+      for (long j = 0; j < s.ny; ++j)
+        for (long i = 0; i < s.nx; ++i) s.eps[s.cell(i, j)] = eps_at(i, j, 0.0);
+      s.eps_old = s.eps;
+      std::vector<double> rho_h(s.p.size());
+      double m_h0 = 0;
+      for (long j = 0; j < s.ny; ++j)
+        for (long i = 0; i < s.nx; ++i) {
+          rho_h[s.cell(i, j)] = fluid.hydrostatic_density(s.cell_y(j));
+          m_h0 += s.eps[s.cell(i, j)] * rho_h[s.cell(i, j)];
+        }
+      const double m0 = fluid.total_mass();
+      double worst_own = 0, v_side = 0, eos = 0;
+      std::vector<double> p_prev = s.p;
+      for (int n = 1; n <= 400; ++n) {
+        s.eps_old = s.eps;
+        for (long j = 0; j < s.ny; ++j)
+          for (long i = 0; i < s.nx; ++i) {
+            const std::size_t c = s.cell(i, j);
+            s.eps[c] = eps_at(i, j, n * 1e-5);
+            s.beta[c] = (1 - s.eps[c]) * drag_ergun_wen_yu(fluid.params.properties, s.eps[c], d, 0.0);
+          }
+        fluid.step(1e-5);
+        worst_own = std::max(worst_own, s.last_mass_residual);
+        // The equation of state's departure from the linearised density: (q/K)^2/2 per cell and step.
+        double em = 0, mm = 0;
+        for (std::size_t c = 0; c < s.p.size(); ++c) {
+          const double qk = (s.p[c] - p_prev[c]) / fp.bulk_modulus;
+          em += s.eps[c] * s.rho[c] * 0.5 * qk * qk;
+          mm += s.eps[c] * s.rho[c];
+        }
+        eos += em / mm;
+        p_prev = s.p;
+        for (long j = 0; j < s.ny; ++j) v_side = std::max({v_side, std::fabs(s.u[s.uface(0, j)]), std::fabs(s.u[s.uface(s.nx, j)])});
+        for (long i = 0; i < s.nx; ++i) v_side = std::max({v_side, std::fabs(s.v[s.vface(i, 0)]), std::fabs(s.v[s.vface(i, s.ny)])});
+      }
+      double m_h = 0, p_mean = 0, p_lo = 1e300, p_hi = -1e300;
+      for (std::size_t c = 0; c < s.p.size(); ++c) {
+        m_h += s.eps[c] * rho_h[c];
+        p_mean += s.p[c] / static_cast<double>(s.p.size());
+        p_lo = std::min(p_lo, s.p[c]);
+        p_hi = std::max(p_hi, s.p[c]);
+      }
+      const double p_pred = fp.bulk_modulus * (m_h0 - m_h) / m_h;
+      const double mass_change = std::fabs(fluid.total_mass() - m0) / m0;
+      double gx, gy, side_grad = 0;
+      for (long j = 0; j < s.ny; ++j) {
+        fluid.excess_pressure_gradient_in_cell(0, j, gx, gy);
+        side_grad = std::max(side_grad, std::fabs(gx));
+        fluid.excess_pressure_gradient_in_cell(s.nx - 1, j, gx, gy);
+        side_grad = std::max(side_grad, std::fabs(gx));
+      }
+      const double static_grad = std::fabs(p_mean) / (0.5 * s.dx);
+      char line[360];
+      std::snprintf(line, sizeof line,
+                    "  %s, %s sides: mean p' %.5g Pa (compression %.5g: ratio %.5f), spread %.3g Pa, |u| on the sides %.2g, "
+                    "mass change %.2e (own residual %.1e, sum of (q/K)^2/2 %.2e); side cells' |dp'/dx| %.3g Pa/m against p'/(dx/2) %.3g\n",
+                    fluid_regime_name(regime), closed ? "impervious" : "static", p_mean, p_pred, p_mean / p_pred, p_hi - p_lo,
+                    v_side, mass_change, worst_own, eos, side_grad, static_grad);
+      report += line;
+      if (!closed) {
+        CHECK(std::fabs(p_mean) < 0.1 * std::fabs(p_pred));  // the water escapes
+        continue;
+      }
+      CHECK(v_side == 0.0);
+      CHECK(worst_own < 1e-10);
+      CHECK(mass_change <= 1.05 * eos + 1e-13);
+      CHECK(p_mean == Approx(p_pred).epsilon(0.01));
+      CHECK(p_hi - p_lo < 0.02 * std::fabs(p_pred));
+      CHECK(side_grad < 1e-3 * static_grad);
+    }
+  }
+  WARN("fluid boundaries, the porosity patch in a closed box:\n" << report);
+}
