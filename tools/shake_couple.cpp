@@ -124,6 +124,7 @@ int main(int argc, char** argv) {
             "(postprocess reads the checkpoint meanwhile; 0: off)", 0, 1e9);
     declare_contact_law(ps, settings.jiang);
     declare_integration(ps, settings);
+    declare_shaking_dashpots(ps, settings.jiang);  // dashpot_form, wave_damping_ratio (PHYSICS.md 13.2)
   };
   auto body = [&](ToolContext& ctx) {
     p.frame_times = parse_times(frames);
@@ -167,6 +168,7 @@ int main(int argc, char** argv) {
     }
     if (in.header.stage != "shake-couple") sys.time = 0.0;
     p.scale_N = in.header.scale_N;
+    set_wave_damping_frequency(sys, p.shaking.frequency * p.scale_N);  // w_0 of wave_damping_ratio
     bool have_slope = false;
     SlopeGeometry slope;
     {

@@ -5,6 +5,7 @@
 // and from then on the contact is the unbonded one of section 1 (no re-bonding).
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 #include "contact/bond_state.hpp"
 #include "contact/contact_bond.hpp"
@@ -33,15 +34,24 @@ inline void hand_over_broken_bond(const UnbondedJiangParams& p, const BondState&
   h.rolling_moment = b.kind == kMhBond ? std::copysign(std::min(std::fabs(b.moment), cap), b.moment) : 0.0;
 }
 
-// The dashpot coefficients of an intact bond (seed Eq 5-7 with the bond's springs), kept in the
-// bond after its first step. Out of line: once per bond.
+// The dashpot coefficients of an intact bond (the law's dashpot form with the bond's own springs:
+// seed Eq 5-7, or c = 2 xi K^b / w_0 for the Kelvin-Voigt form; the MH bond's rolling dashpot is
+// B^2 c_n / 12, so 2 xi K_m^b / w_0 with K_m^b = K_n^b B^2/12), kept in the bond after its first step.
+// Out of line: once per bond. A caller that changes the law's dashpots while bonds hold cached
+// coefficients clears them first (clear_bond_dashpot_cache).
 [[gnu::noinline]] inline void cache_bond_dashpots(const UnbondedJiangParams& p, const ContactKinematics& k, BondState& b) {
   const DashpotCoefficients c = viscous_dashpot_coefficients(
-      {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, b.normal_stiffness, b.shear_stiffness,
-      b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius);
+      p.dashpots(), k.effective_mass, b.normal_stiffness, b.shear_stiffness,
+      b.kind == kMhBond ? b.width / std::max(k.common_radius, 1e-300) : 0.0, k.common_radius, 1.0);
   b.dashpot_normal = c.normal;
   b.dashpot_shear = c.shear;
   b.dashpot_rolling = c.rolling;
+}
+
+// Forgets the bonds' cached dashpot coefficients (recomputed at each bond's next step): needed when
+// the law's dashpot parameters change while the bonds live (a state read from file has none cached).
+inline void clear_bond_dashpot_cache(BondState* bonds, std::size_t count) {
+  for (std::size_t i = 0; i < count; ++i) bonds[i].dashpot_normal = -1.0;
 }
 
 // The step a bond breaks: its forces go to the unbonded history (section 2.5) and the contact
@@ -81,10 +91,12 @@ template <bool kLedger>
 // kLedger = true also fills the energy terms of ContactForces (an intact bond's springs are elastic:
 // only its dashpots dissipate; a break books breakage); the forces are the same bits either way.
 // The intact bond's step is the hot path (inlined into the force loop); the rest is out of line.
+// dc: unbonded_jiang_dashpots(p), evaluated once by the caller's loop (for the unbonded contacts).
 template <bool kLedger = false>
-[[gnu::always_inline]] inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k,
-                                                         ContactHistory& h, BondState* bonds) {
-  if (h.bond < 0) return unbonded_jiang<kLedger>(p, k, h);
+[[gnu::always_inline]] inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const DashpotConstants& dc,
+                                                         const ContactKinematics& k, ContactHistory& h,
+                                                         BondState* bonds) {
+  if (h.bond < 0) return unbonded_jiang<kLedger>(p, dc, k, h);
   BondState& b = bonds[h.bond];
   // The bond at the step's start (the break's energy needs it; only the springs' forces change).
   const double normal0 = b.normal_force, shear0 = b.shear_force, moment0 = b.moment;
@@ -109,6 +121,14 @@ template <bool kLedger = false>
   f.moment_viscous = mv;
   f.dissipated_power = nv * k.overlap_rate - sv * k.shear_rate - mv * k.rotation_rate;
   return f;
+}
+
+// The same with the law's dashpot constants evaluated here, for an unbonded contact only.
+template <bool kLedger = false>
+[[gnu::always_inline]] inline ContactForces bonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k,
+                                                         ContactHistory& h, BondState* bonds) {
+  if (h.bond < 0) return unbonded_jiang<kLedger>(p, k, h);
+  return bonded_jiang<kLedger>(p, DashpotConstants{}, k, h, bonds);  // an intact or breaking bond needs none
 }
 
 // Elastic energy of a contact that may be cemented: the bond's springs while intact, else the

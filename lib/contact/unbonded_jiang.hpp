@@ -3,7 +3,8 @@
 // tangential spring with Coulomb cap, Jiang rolling spring with cap, and viscous dashpots acting in
 // parallel outside the caps. The total normal force is clipped at >= 0 (no attraction), the normal
 // dashpot acts only while the elastic force is positive, and the shear dashpot is off while
-// sliding (PFC "slip" mode). Used for disk-disk and disk-wall contacts alike.
+// sliding (PFC "slip" mode). Used for disk-disk and disk-wall contacts alike. The dashpots are the
+// seed's r form or the Kelvin-Voigt form of a stated wave damping ratio (contact/viscous_dashpot.hpp).
 #include <algorithm>
 #include <cmath>
 
@@ -21,25 +22,39 @@ struct UnbondedJiangParams {
   double shear_stiffness = 4e8;     // K_s, N/m
   double friction = 0.5;            // mu
   double rolling_width_ratio = 0.5; // beta
-  double normal_damping_ratio = 0.1;  // r_n
-  double shear_damping_ratio = 0.1;   // r_s
+  double normal_damping_ratio = 0.1;  // r_n (critical_ratio dashpots)
+  double shear_damping_ratio = 0.1;   // r_s (critical_ratio dashpots)
   bool shear_dashpot_while_sliding = false;
+  // The dashpots' form (contact/viscous_dashpot.hpp): the seed's r form unless a stage sets the
+  // Kelvin-Voigt form with its wave damping ratio xi and input angular frequency w_0 (shake-couple).
+  DashpotForm dashpot_form = DashpotForm::critical_ratio;
+  double wave_damping_ratio = 0.003;   // xi, fraction
+  double wave_angular_frequency = 0;   // w_0, rad/s (model)
 
   // Largest spring stiffness seen by a disk (PHYSICS.md section 1): max(K_un, 3 K_s).
   double critical_stiffness() const { return std::max(normal_stiffness / plastic_ratio, 3.0 * shear_stiffness); }
+  DashpotParams dashpots() const {
+    return {normal_damping_ratio, shear_damping_ratio, dashpot_form, wave_damping_ratio, wave_angular_frequency};
+  }
 };
 
 // kLedger = true also fills the energy terms of ContactForces (friction, hysteresis, rolling);
 // the forces and the history are the same bits either way.
+// The law's dashpot constants (contact/viscous_dashpot.hpp), for a force loop to evaluate once.
+inline DashpotConstants unbonded_jiang_dashpots(const UnbondedJiangParams& p) {
+  return dashpot_constants(p.dashpots(), p.normal_stiffness, p.shear_stiffness, p.plastic_ratio);
+}
+
+// dc: unbonded_jiang_dashpots(p), evaluated once by the caller's loop.
 template <bool kLedger = false>
-inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h) {
+inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const DashpotConstants& dc, const ContactKinematics& k,
+                                    ContactHistory& h) {
   ContactForces f;
   const HystereticNormalParams np{p.normal_stiffness, p.plastic_ratio};
   [[maybe_unused]] const double max_overlap_before = h.max_overlap;
   const double elastic_normal = hysteretic_normal_force(np, k.overlap, h.max_overlap);
-  const DashpotCoefficients c = viscous_dashpot_coefficients(
-      {p.normal_damping_ratio, p.shear_damping_ratio}, k.effective_mass, p.normal_stiffness, p.shear_stiffness,
-      p.rolling_width_ratio, k.common_radius);
+  const DashpotCoefficients c =
+      viscous_dashpot_coefficients(dc, k.effective_mass, p.rolling_width_ratio * k.common_radius);
 
   double normal_viscous = elastic_normal > 0.0 ? c.normal * k.overlap_rate : 0.0;
   double normal = elastic_normal + normal_viscous;
@@ -85,6 +100,11 @@ inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactK
   // Power of the dashpots (always dissipative); friction and hysteresis are the energy terms above.
   f.dissipated_power = normal_viscous * k.overlap_rate - shear_viscous * k.shear_rate - moment_viscous * k.rotation_rate;
   return f;
+}
+
+template <bool kLedger = false>
+inline ContactForces unbonded_jiang(const UnbondedJiangParams& p, const ContactKinematics& k, ContactHistory& h) {
+  return unbonded_jiang<kLedger>(p, unbonded_jiang_dashpots(p), k, h);
 }
 
 // Elastic energy stored in an unbonded contact's springs (hysteretic normal on its current branch,

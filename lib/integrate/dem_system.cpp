@@ -36,10 +36,15 @@ inline int omp_thread_id() {
 // Adapters so the kernel can call either law through one interface. kLedger selects the law's
 // instantiation that also reports its energy terms. release() books the springs of an unbonded
 // contact whose disks separate (its history is dropped: the stored shear and rolling energy goes).
+// The law's dashpot constants (square roots of the stiffnesses, or the Kelvin-Voigt coefficients)
+// are evaluated once per force loop, here, not per contact.
 template <bool kLedger>
 struct JiangLaw {
   UnbondedJiangParams p;
-  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const { return unbonded_jiang<kLedger>(p, k, h); }
+  DashpotConstants dashpots = unbonded_jiang_dashpots(p);
+  ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const {
+    return unbonded_jiang<kLedger>(p, dashpots, k, h);
+  }
   void release(const ContactHistory& h, double common_radius, double& friction, double& rolling) const {
     friction += spring_energy(p.shear_stiffness, h.shear_force);
     if (p.rolling_width_ratio > 0.0)
@@ -51,7 +56,7 @@ struct JiangBondedLaw : JiangLaw<kLedger> {
   BondState* bonds;
   JiangBondedLaw(const UnbondedJiangParams& law, BondState* b) : JiangLaw<kLedger>{law}, bonds(b) {}
   ContactForces operator()(const ContactKinematics& k, ContactHistory& h) const {
-    return bonded_jiang<kLedger>(this->p, k, h, bonds);
+    return bonded_jiang<kLedger>(this->p, this->dashpots, k, h, bonds);
   }
 };
 template <bool kLedger>

@@ -1,5 +1,10 @@
 #include "params/common_params.hpp"
 
+#include <cstdio>
+
+#include "core/constants.hpp"
+#include "core/error.hpp"
+
 namespace mhslide {
 
 void declare_contact_law(ParameterSet& ps, UnbondedJiangParams& p) {
@@ -9,8 +14,49 @@ void declare_contact_law(ParameterSet& ps, UnbondedJiangParams& p) {
   ps.real("friction", p.friction, "-", "Inter-particle friction coefficient mu (Table 1)", 0.0, 10.0);
   ps.real("rolling_width_ratio", p.rolling_width_ratio, "-",
           "Jiang rolling width beta: B_r = beta R_bar (Table 1; 0 = no rolling resistance)", 0.0, 2.0);
-  ps.real("normal_damping_ratio", p.normal_damping_ratio, "-", "r_n in c_n = r_n 2 sqrt(m K_n) (seed Eq 5)", 0.0, 1.0);
-  ps.real("shear_damping_ratio", p.shear_damping_ratio, "-", "r_s in c_s = r_s 2 sqrt(m K_s) (seed Eq 6)", 0.0, 1.0);
+  ps.real("normal_damping_ratio", p.normal_damping_ratio, "-", "r_n in c_n = r_n 2 sqrt(m K_n) (seed Eq 5; critical-ratio dashpots)", 0.0, 1.0);
+  ps.real("shear_damping_ratio", p.shear_damping_ratio, "-", "r_s in c_s = r_s 2 sqrt(m K_s) (seed Eq 6; critical-ratio dashpots)", 0.0, 1.0);
+}
+
+void declare_shaking_dashpots(ParameterSet& ps, UnbondedJiangParams& law) {
+  law.dashpot_form = DashpotForm::kelvin_voigt;
+  // The choice's text must outlive the parse; the enum follows it as each value is parsed.
+  static std::string form_key;
+  form_key = "kelvin-voigt";
+  ps.choice("dashpot_form", form_key,
+            "Dashpots while shaking: kelvin-voigt, c = 2 xi K/w_0 at the input frequency (damping rises with "
+            "frequency), or critical-ratio, c = r 2 sqrt(m K) with the r keys (seed Eq 5-7)",
+            {"kelvin-voigt", "critical-ratio"})
+      ->each([&law](const std::string& v) {
+        law.dashpot_form = v == "critical-ratio" ? DashpotForm::critical_ratio : DashpotForm::kelvin_voigt;
+      });
+  // Default: Darendeli (2001) D_min of sand at the slope's confining stress (docs/shaking.md).
+  ps.real("wave_damping_ratio", law.wave_damping_ratio, "-",
+          "xi of the kelvin-voigt dashpots: the damping ratio of a wave at base_frequency (default: sand's small-strain "
+          "D_min, Darendeli 2001, at sigma'_m = 7 MPa)",
+          0.0, 0.2);
+}
+
+void set_wave_damping_frequency(DemSystem& sys, double model_frequency) {
+  UnbondedJiangParams& law = sys.settings.jiang;
+  law.wave_angular_frequency = 2.0 * kPi * model_frequency;
+  const DashpotParams d = law.dashpots();
+  const std::string problem = dashpot_params_problem(d);
+  if (!problem.empty()) throw InputError(problem + " (base_frequency x scale_N = " + std::to_string(model_frequency) + " Hz)");
+  if (d.form != DashpotForm::kelvin_voigt || sys.particles.size() == 0) return;
+  const double crit = sys.critical_time_step();
+  const double dt = sys.settings.time_step > 0 ? sys.settings.time_step : sys.settings.time_step_factor * crit;
+  const double ratio = kelvin_voigt_step_ratio(d, dt, crit);
+  if (ratio > kKelvinVoigtStepRatioLimit) {
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "wave_damping_ratio %.3g at %.4g Hz (model) gives the stiffest spring on the lightest disk c dt/m = %.3g, "
+                  "above %.2g: the explicit step would go unstable (docs/shaking.md); lower time_step_factor to %.3g "
+                  "or below, or wave_damping_ratio",
+                  d.wave_damping_ratio, model_frequency, ratio, kKelvinVoigtStepRatioLimit,
+                  (dt / crit) * kKelvinVoigtStepRatioLimit / ratio);
+    throw InputError(buf);
+  }
 }
 
 void declare_integration(ParameterSet& ps, DemSettings& s) {
