@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -1148,4 +1147,131 @@ TEST_CASE("fluid boundaries: a closed impervious box keeps its water, which the 
     }
   }
   WARN("fluid boundaries, the porosity patch in a closed box:\n" << report);
+}
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+// The issue's item-8 scene: a saturated column under a surcharge at 1000 g, pore fluid of 1 Pa s,
+// shaken by the study's input through run_coupled at its default coupling interval. A hexagonal
+// column of 10 x 30 d50 disks (Table 1 contacts) between the box's walls with a lid row of 10 disks
+// ten times as dense on top (a surcharge of about half the column's buoyant weight), settled with the
+// fluid off under static buoyancy, under 0.045 m of water: fluid grids of 3 x 9 cells of 3.5 d
+// (the study's cell size in d50) and 8 x 24 cells of 1.3 d (the pore pressure's stiffness on a disk
+// grows like 1/cell^3: with the default n_c = 8 the dynamic regime's explicit exchange goes unstable).
+struct ItemEight {
+  DemSystem sys;
+  double width = 0, sea = 0, sigma_base = 0;  // effective vertical stress at the base, Pa
+};
+ItemEight item_eight_column() {
+  ItemEight c;
+  DemSystem& sys = c.sys;
+  sys.settings.threads = 1;
+  sys.gravity = {0.0, -kG1000};
+  const long per_row = 10, rows = 30;
+  add_hex_block(sys.particles, 0.0, 0.0, per_row, rows + 1, kD, kRhoS);  // the top row is the lid
+  auto& p = sys.particles;
+  for (std::size_t i = static_cast<std::size_t>(rows * per_row); i < p.size(); ++i) p.density[i] = 10 * kRhoS;
+  c.width = (per_row + 0.5) * kD;
+  c.sea = 0.24;
+  sys.walls = make_box_walls(0.0, c.width, 0.0, 0.3, false);
+  sys.buoyancy.enabled = true;
+  sys.buoyancy.sea_level = c.sea;
+  sys.settings.local_damping = 0.7;
+  sys.initialize();
+  sys.advance(20000);
+  sys.settings.local_damping = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) p.vx[i] = p.vy[i] = p.omega[i] = 0.0;
+  sys.time = 0.0;
+  double w = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) w += p.mass[i] * (1 - kRhoF / p.density[i]) * kG1000;
+  c.sigma_base = w / c.width;
+  return c;
+}
+
+struct EightRun {
+  bool threw = false;
+  std::string message;
+  double p_max = 0, speed_max = 0, t_reached = 0;
+  long nc = 0;
+};
+// 6 ms model in twelve chunks of 0.5 ms (the history of the chunks before a RunError is kept).
+EightRun run_item_eight(const ItemEight& col, bool fluid_on, FluidRegime regime, long cells_x = 3) {
+  DemSystem sys = col.sys;
+  CoupledRunParams p;
+  p.scale_N = 1000.0;
+  p.fluid = fluid_on;
+  p.sea_level = col.sea;
+  p.fluid_params = mhslide::testing::water_grid(0.0, 0.0, col.width, col.sea, cells_x, 3 * cells_x);
+  p.fluid_params.properties.viscosity = 1.0;
+  p.fluid_params.regime.regime = regime;
+  p.shaking.enabled = true;  // the study's sine (shake-couple's default)
+  p.energy_ledger = false;
+  p.history_interval = 2e-5;
+  p.history_interval_shaking = 2e-5;
+  p.checkpoint_minutes = 0;
+  p.duration = 0.5e-3 * p.scale_N;
+  Fluid fluid;
+  Coupling cpl;
+  if (fluid_on) fluid.initialize(p.fluid_params, kG1000);
+  EightRun out;
+  for (int chunk = 0; chunk < 12; ++chunk) {
+    try {
+      const CoupledRunReport rep = run_coupled(sys, fluid_on ? &fluid : nullptr, fluid_on ? &cpl : nullptr, p);
+      out.nc = rep.coupling_interval;
+      const auto& H = rep.history;
+      for (std::size_t k = 0; k < H.rows(); ++k) {
+        out.p_max = std::max({out.p_max, std::fabs(H.find("excess_pressure_min")->at(k)), std::fabs(H.find("excess_pressure_max")->at(k))});
+        out.speed_max = std::max(out.speed_max, H.find("max_particle_speed")->at(k));
+      }
+    } catch (const RunError& e) {
+      out.threw = true;
+      out.message = e.what();
+      break;
+    }
+    out.t_reached = sys.time;
+  }
+  return out;
+}
+}  // namespace
+
+TEST_CASE("item-8 column: a saturated column under a surcharge at 1 Pa s runs stably or stops with RunError", "[verification]") {
+  const OneOmpThread one_thread;
+  // Each run either stays within physical bounds or throws mhslide::RunError (exit 1 in the tools),
+  // never produces unbounded numbers silently. Bounds: |p'| at most the effective vertical stress at
+  // the column's base (the buoyant weight of disks and lid over the width: an excess pore pressure
+  // above it would float the whole column, the liquefaction ceiling), and disk speeds at most ten
+  // times the fluid-off run's largest (the same column shaken the same way, whose motion is the
+  // box's input, 0.1 m/s in these 6 ms, filtered by the column; the pore water can only add drag and
+  // inertia to it). Measured: on the 3.5 d grid both regimes run stably; on the 1.3 d grid the
+  // dynamic regime blows up and is stopped by max_excess_pressure at t = 2 ms (its p' passed the
+  // effective overburden about half a millisecond earlier), auto runs stably.
+  const ItemEight col = item_eight_column();
+  const EightRun off = run_item_eight(col, false, FluidRegime::automatic);
+  const EightRun dyn = run_item_eight(col, true, FluidRegime::dynamic);
+  const EightRun aut = run_item_eight(col, true, FluidRegime::automatic);
+  const long fine = 8;  // cells of 1.3 d
+  const EightRun dynf = run_item_eight(col, true, FluidRegime::dynamic, fine);
+  const EightRun autf = run_item_eight(col, true, FluidRegime::automatic, fine);
+  std::string report = "item-8 column (10 x 30 hex + lid, 1000 g, mu_f 1 Pa s, shaken, 6 ms model; 'fine': cells of 1.3 d): "
+                       "effective stress at the base " +
+                       std::to_string(col.sigma_base) + " Pa\n";
+  for (auto [name, r] : {std::pair<const char*, const EightRun*>{"fluid off", &off}, {"dynamic", &dyn}, {"auto", &aut}, {"dynamic fine", &dynf}, {"auto fine", &autf}}) {
+    char line[300];
+    std::snprintf(line, sizeof line, "  %s: n_c %ld, reached t = %.4g s, max |p'| %.4g Pa, max disk speed %.4g m/s, %s", name, r->nc,
+                  r->t_reached, r->p_max, r->speed_max, r->threw ? "stopped with RunError: " : "stable\n");
+    report += line;
+    if (r->threw) report += r->message + "\n";
+  }
+  WARN(report);
+  REQUIRE_FALSE(off.threw);
+  CHECK(off.speed_max > 0);
+  for (const EightRun* r : {&dyn, &aut, &dynf, &autf}) {
+    if (r->threw) {
+      CHECK(r->message.find("physical bounds") != std::string::npos);
+    } else {
+      CHECK(r->t_reached >= 0.99 * 6e-3);
+      CHECK(r->p_max <= col.sigma_base);
+      CHECK(r->speed_max <= 10 * off.speed_max);
+    }
+  }
 }
