@@ -137,7 +137,7 @@ struct FixedBlockAtRest {
   double g = 1000.0 * kStandardGravity;
   double max_speed = 0, max_p = 0, max_res = 0;
 };
-std::unique_ptr<FixedBlockAtRest> fixed_block_at_rest(FluidModel model) {
+std::unique_ptr<FixedBlockAtRest> fixed_block_at_rest(FluidModel model, FluidRegime regime = FluidRegime::automatic) {
   auto r = std::make_unique<FixedBlockAtRest>();
   auto& sys = r->sys;
   sys.gravity = {0.0, -r->g};
@@ -145,6 +145,7 @@ std::unique_ptr<FixedBlockAtRest> fixed_block_at_rest(FluidModel model) {
   sys.particles.update_derived();
   FluidParams fp = grid(0.0, 0.0, 0.2, 0.2, 8, 8);
   fp.model = model;
+  fp.regime.regime = regime;
   r->fluid.initialize(fp, r->g);
   r->cpl.fluid_forces_on_particles(sys, r->fluid);
   r->cpl.map_particles_to_fluid(sys, r->fluid);
@@ -720,7 +721,8 @@ struct Seepage {
 // U = -K grad h), with U_y = eps v and i_y = -(dp'/dy)/(rho g). The local check per face is
 // U_f/i_f = eps_f^2 rho g/beta_f (Model A: -eps grad p' against beta) or eps_f rho g/beta_f (Model B:
 // -grad p' against the Model B beta).
-Seepage seepage_test(const ParticleStore& bed, double Lx, double Ly, long nx, long ny, long margin, double p_b, FluidModel model) {
+Seepage seepage_test(const ParticleStore& bed, double Lx, double Ly, long nx, long ny, long margin, double p_b, FluidModel model,
+                     FluidRegime regime = FluidRegime::automatic) {
   DemSystem sys;
   sys.particles = bed;
   sys.particles.update_derived();
@@ -729,6 +731,7 @@ Seepage seepage_test(const ParticleStore& bed, double Lx, double Ly, long nx, lo
   FluidParams fp = grid(0.0, 0.0, Lx, Ly, nx, ny);
   fp.boundary[kBottom].excess_pressure = p_b;
   fp.model = model;
+  fp.regime.regime = regime;
   Fluid fluid;
   fluid.initialize(fp, g);
   Coupling cpl;
@@ -1366,4 +1369,118 @@ TEST_CASE("Model B force balance: drag over eps, the Archimedes force and the re
       CHECK(worst_total < 1e-6);
     }
   }
+}
+
+// =============================================================================================
+// Issue 13: the fluid regimes (docs/fluid.md, "Regimes"). The tests above run the default (auto:
+// every cell of a packed bed or block is drained there, open water dynamic); here hydrostatic rest
+// (a), the fixed bed's Ergun drop and the seepage test's Ergun / Table 1 conductivity, each in
+// Models A and B, run in every regime with the same bounds.
+namespace {
+struct BedDrop {
+  double U = 0, dpdy = 0, ergun = 0, change = 1;
+  long steps = 0;
+};
+// The fixed bed of "fixed bed" / "Model B fixed bed" (uniform eps = 0.4, d50 grains at rest, upward
+// flow from the bottom's excess pressure at 1 g, 40 x 8 cells over 2 x 0.2 m) to steady state.
+BedDrop fixed_bed_drop(FluidModel model, FluidRegime regime, double re_target) {
+  const double eps = 0.4, d = kD50, H = 0.2, g = kStandardGravity;
+  const double A = 150.0 * (1 - eps) * (1 - eps) * kMu / (eps * eps * eps * d * d);
+  const double B = 1.75 * (1 - eps) * kRhoF / (eps * eps * eps * d);
+  const double U_target = re_target * kMu / (kRhoF * d);
+  FluidParams fp = grid(-1.0, 0.0, 2.0, H, 40, 8);
+  fp.boundary[kBottom].excess_pressure = (A * U_target + B * U_target * U_target) * H;
+  fp.model = model;
+  fp.regime.regime = regime;
+  Fluid fluid;
+  fluid.initialize(fp, g);
+  FluidState& s = fluid.state;
+  std::fill(s.eps.begin(), s.eps.end(), eps);
+  s.eps_old = s.eps;
+  const double over_eps = model == FluidModel::B ? 1.0 / eps : 1.0;
+  std::vector<double> prev = s.v;
+  BedDrop out;
+  for (; out.steps < 5000 && out.change > 1e-12; ++out.steps) {
+    for (long j = 0; j < s.ny; ++j)
+      for (long i = 0; i < s.nx; ++i) {
+        const double uc = 0.5 * (s.u[s.uface(i, j)] + s.u[s.uface(i + 1, j)]);
+        const double vc = 0.5 * (s.v[s.vface(i, j)] + s.v[s.vface(i, j + 1)]);
+        s.beta[s.cell(i, j)] = (1 - eps) * drag_ergun_wen_yu(fluid.params.properties, eps, d, std::hypot(uc, vc)) * over_eps;
+      }
+    fluid.step(0.01);
+    out.change = 0;
+    for (std::size_t k = 0; k < prev.size(); ++k) out.change = std::max(out.change, std::fabs(s.v[k] - prev[k]));
+    out.change /= std::max(max_abs(s.v), 1e-300);
+    prev = s.v;
+  }
+  const long ic = s.nx / 2;
+  out.U = eps * s.v[s.vface(ic, s.ny / 2)];
+  out.dpdy = (s.p[s.cell(ic, s.ny - 2)] - s.p[s.cell(ic, 1)]) / ((s.ny - 3) * s.dy);
+  out.ergun = A * out.U + B * out.U * out.U;
+  return out;
+}
+}  // namespace
+
+TEST_CASE("every fluid regime: hydrostatic rest (a), the fixed bed's Ergun drop and seepage's conductivity (Models A and B)",
+          "[verification][seepage][modelB]") {
+  const OneOmpThread one_thread;
+  std::string report = "fluid regimes (auto, dynamic, drained) x (Model A, B):\n";
+  for (FluidRegime regime : {FluidRegime::automatic, FluidRegime::dynamic, FluidRegime::drained}) {
+    for (FluidModel model : {FluidModel::A, FluidModel::B}) {
+      const char* m = model == FluidModel::B ? "B" : "A";
+      // Hydrostatic rest (a): the bounds of "hydrostatic rest (a)" and "Model B hydrostatic rest".
+      const auto run = fixed_block_at_rest(model, regime);
+      double worst = 0;
+      for (std::size_t i = 0; i < run->sys.particles.size(); ++i) {
+        const double r = run->sys.particles.radius[i];
+        const double b = kPi * r * r * run->fluid.hydrostatic_density(run->sys.particles.y[i]) * run->g;
+        worst = std::max({worst, std::fabs(run->sys.external.fy[i] - b) / b, std::fabs(run->sys.external.fx[i]) / b});
+      }
+      char line[400];
+      std::snprintf(line, sizeof line,
+                    "  %s, Model %s: hydrostatic rest: max fluid speed %.2e m/s, max |p'| %.2e Pa, mass residual %.1e, "
+                    "buoyancy %.1e; fixed bed -dp/dy / Ergun at Re 1, 30, 300:",
+                    fluid_regime_name(regime), m, run->max_speed, run->max_p, run->max_res, worst);
+      report += line;
+      CHECK(run->max_speed < 1e-9);
+      CHECK(run->max_p < 1.0);
+      CHECK(run->max_res < 1e-10);
+      CHECK(worst < 1e-9);
+      // The fixed bed: "fixed bed" / "Model B fixed bed"'s bounds (2 % of Ergun; Re within 5 %).
+      for (double re : {1.0, 30.0, 300.0}) {
+        const BedDrop b = fixed_bed_drop(model, regime, re);
+        std::snprintf(line, sizeof line, " %.4f (%ld steps)", -b.dpdy / b.ergun, b.steps);
+        report += line;
+        REQUIRE(b.change <= 1e-12);
+        CHECK(-b.dpdy == Approx(b.ergun).epsilon(0.02));
+        CHECK(kRhoF * b.U * kD50 / kMu == Approx(re).epsilon(0.05));
+      }
+      report += "\n";
+    }
+  }
+  // Seepage through the periodic deposit at e_2D = 0.27 on 52 mm cells, the bounds of the seepage
+  // test (which runs auto on both grids): dynamic and drained here.
+  const double Lx = 0.728, Ly = 0.364, e_target = 0.27, p_b = 0.173;
+  const Packing pk = periodic_packing(Lx, Ly, e_target, 1, true);
+  REQUIRE(pk.max_overlap < 1e-5);
+  DemSystem bed;
+  add_periodic_bed(bed.particles, pk, Lx, Ly, 2600.0);
+  for (FluidRegime regime : {FluidRegime::dynamic, FluidRegime::drained}) {
+    for (FluidModel model : {FluidModel::A, FluidModel::B}) {
+      const Seepage r = seepage_test(bed.particles, Lx, Ly, 14, 7, 1, p_b, model, regime);
+      report += std::string("  seepage, ") + fluid_regime_name(regime) + ", Model " + (model == FluidModel::B ? "B" : "A") +
+                ": " + describe(r) + "\n";
+      CHECK(std::fabs(r.e2 - e_target) <= 0.005);
+      CHECK(r.re_sup <= 1.0);
+      CHECK(r.re_sup > 0.01);
+      CHECK(r.K == Approx(r.K_ergun).epsilon(0.05));
+      CHECK(r.K >= 0.99 * r.k_harm);
+      CHECK(r.K <= 1.01 * r.k_arith);
+      CHECK(r.local < 5e-3);
+      CHECK(r.f_ratio == Approx(r.f_ratio_expected).epsilon(0.02));
+      CHECK(r.i_c == Approx(r.i_c_equal).epsilon(0.05));
+      CHECK(r.floor_hits == 0);
+    }
+  }
+  WARN(report);
 }
