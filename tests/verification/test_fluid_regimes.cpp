@@ -1240,9 +1240,9 @@ TEST_CASE("item-8 column: a saturated column under a surcharge at 1 Pa s runs st
   // never produces unbounded numbers silently. Bounds: |p'| at most the effective vertical stress at
   // the column's base (the buoyant weight of disks and lid over the width: an excess pore pressure
   // above it would float the whole column, the liquefaction ceiling), and disk speeds at most ten
-  // times the fluid-off run's largest (the same column shaken the same way, whose motion is the
-  // box's input, 0.1 m/s in these 6 ms, filtered by the column; the pore water can only add drag and
-  // inertia to it). Measured: on the 3.5 d grid both regimes run stably; on the 1.3 d grid the
+  // times the fluid-off run's largest (the same column shaken the same way: the box moves at up to
+  // 0.26 m/s once the sine's 5 ms ramp is done, and the disks next to the walls, which touch every
+  // other row, rattle at 1.2 m/s; the pore water can only add drag and inertia to that). Measured: on the 3.5 d grid both regimes run stably; on the 1.3 d grid the
   // dynamic regime blows up and is stopped by max_excess_pressure at t = 2 ms (its p' passed the
   // effective overburden about half a millisecond earlier), auto runs stably.
   const ItemEight col = item_eight_column();
