@@ -1241,8 +1241,8 @@ TEST_CASE("item-8 column: a saturated column under a surcharge at 1 Pa s runs st
   // the column's base (the buoyant weight of disks and lid over the width: an excess pore pressure
   // above it would float the whole column, the liquefaction ceiling), and disk speeds at most ten
   // times the fluid-off run's largest (the same column shaken the same way: the box moves at up to
-  // 0.26 m/s once the sine's 5 ms ramp is done, and the disks next to the walls, which touch every
-  // other row, rattle at 1.2 m/s; the pore water can only add drag and inertia to that). Measured: on the 3.5 d grid both regimes run stably; on the 1.3 d grid the
+  // 0.26 m/s once the sine's 5 ms ramp is done, and the column amplifies it: disks in its middle
+  // reach 1.2 m/s at 6 ms; the pore water can only add drag and inertia to that). Measured: on the 3.5 d grid both regimes run stably; on the 1.3 d grid the
   // dynamic regime blows up and is stopped by max_excess_pressure at t = 2 ms (its p' passed the
   // effective overburden about half a millisecond earlier), auto runs stably.
   const ItemEight col = item_eight_column();
