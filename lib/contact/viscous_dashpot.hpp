@@ -40,8 +40,8 @@ struct DashpotCoefficients {
 
 // The parts of the coefficients that are constants of a law (its stiffnesses and dashpot set),
 // evaluated once per force loop rather than per contact (std::sqrt may set errno, so the compiler
-// does not hoist it out of the contact loop by itself). One shape serves both forms, so the contact
-// loop has no branch on the form and keeps few constants live:
+// does not hoist it out of the contact loop by itself). One shape serves both forms, so that only
+// the square root of the mass depends on the form in the contact loop and few constants stay live:
 //   c_n = normal_scale [sqrt(m)] normal_part,  c_s = shear_scale [sqrt(m)] shear_part,
 //   c_r = b^2 c_n rolling_factor / 12,
 // with sqrt(m) only in the critical_ratio form (the seed's order of operations, so its results are
