@@ -1243,8 +1243,9 @@ TEST_CASE("item-8 column: a saturated column under a surcharge at 1 Pa s runs st
   // times the fluid-off run's largest (the same column shaken the same way: the box moves at up to
   // 0.26 m/s once the sine's 5 ms ramp is done, and the column amplifies it: disks in its middle
   // reach 1.2 m/s at 6 ms; the pore water can only add drag and inertia to that). Measured: on the 3.5 d grid both regimes run stably; on the 1.3 d grid the
-  // dynamic regime blows up and is stopped by max_excess_pressure at t = 2 ms (its p' passed the
-  // effective overburden about half a millisecond earlier), auto runs stably.
+  // dynamic regime blows up and is stopped by max_excess_pressure (2 rho_s g H = 1.2e7 Pa) at
+  // t = 2.0 ms; its p' had already reached 1.05e7 Pa, 2.6 times the effective overburden, and its
+  // disks 4 m/s by t = 1.5 ms. auto runs stably on both.
   const ItemEight col = item_eight_column();
   const EightRun off = run_item_eight(col, false, FluidRegime::automatic);
   const EightRun dyn = run_item_eight(col, true, FluidRegime::dynamic);
