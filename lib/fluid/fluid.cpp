@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -95,7 +96,9 @@ double Fluid::excess_pressure_bound(double solid_density) const {
 
 void Fluid::check_physical_bounds() const {
   const auto& s = state;
-  const double bound = excess_pressure_bound();
+  // Without gravity the default bound (the overburden) is 0: then only a NaN or an infinity stops.
+  double bound = excess_pressure_bound();
+  if (!(bound > 0)) bound = std::numeric_limits<double>::max();
   double worst = 0.0;
   std::size_t at = 0;
   for (std::size_t c = 0; c < s.p.size(); ++c) {

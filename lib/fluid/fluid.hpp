@@ -44,7 +44,8 @@ struct FluidParams {
   FluidRegimeParams regime;          // dynamic, drained or blended by porosity (fluid_regime.hpp)
   FluidBoundary boundary[4];         // left, right, bottom, top (Side): static pressure by default
   // Physical bounds: |p'| above this stops the run (RunError; 0: 2 rho_s |g| height, twice the
-  // weight of a column of solid grains as tall as the domain, which no excess pressure can exceed).
+  // weight of a column of solid grains as tall as the domain, which no excess pressure can exceed;
+  // without gravity that is 0, and only a non-finite p' stops the run).
   double max_excess_pressure = 0.0;  // Pa
   double max_fluid_speed = 1e3;      // m/s; above it the run stops (RunError)
 };
