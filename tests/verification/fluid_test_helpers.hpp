@@ -5,7 +5,13 @@
 #include <omp.h>
 #endif
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
 #include "fluid/fluid.hpp"
+#include "particles/particle_store.hpp"
 
 namespace mhslide::testing {
 
@@ -43,5 +49,27 @@ class OneOmpThread {
  private:
   int saved_ = 1;
 };
+
+// A square lattice of touching equal disks, nxd x nyd, lower-left corner (x0, y0).
+inline void add_square_lattice(ParticleStore& p, double x0, double y0, long nxd, long nyd, double d, double rho) {
+  uint64_t id = p.size() + 1;
+  for (long j = 0; j < nyd; ++j)
+    for (long i = 0; i < nxd; ++i) p.add(id++, x0 + (i + 0.5) * d, y0 + (j + 0.5) * d, 0.5 * d, rho);
+}
+
+// A hexagonal (close-packed) block of touching equal disks, rows offset by d/2 (even rows start
+// at x0 + d/2).
+inline void add_hex_block(ParticleStore& p, double x0, double y0, long per_row, long rows, double d, double rho) {
+  uint64_t id = p.size() + 1;
+  for (long j = 0; j < rows; ++j)
+    for (long i = 0; i < per_row; ++i)
+      p.add(id++, x0 + (i + 0.5 + 0.5 * (j % 2)) * d, y0 + 0.5 * d + j * d * std::sqrt(3.0) / 2.0, 0.5 * d, rho);
+}
+
+inline double max_abs(const std::vector<double>& v) {
+  double m = 0;
+  for (double a : v) m = std::max(m, std::fabs(a));
+  return m;
+}
 
 }  // namespace mhslide::testing

@@ -48,6 +48,9 @@
 #include "scene/slope.hpp"
 
 using namespace mhslide;
+using mhslide::testing::add_hex_block;
+using mhslide::testing::add_square_lattice;
+using mhslide::testing::max_abs;
 using Catch::Detail::Approx;
 
 namespace {
@@ -62,26 +65,6 @@ FluidParams grid(double x0, double y0, double w, double h, long nx, long ny) {
 
 double sphere_volume(double d) { return kPi * d * d * d / 6.0; }
 
-// A square lattice of touching equal disks: nxd x nyd, lower-left corner (x0, y0).
-void add_square_lattice(ParticleStore& p, double x0, double y0, long nxd, long nyd, double d, double rho) {
-  uint64_t id = p.size() + 1;
-  for (long j = 0; j < nyd; ++j)
-    for (long i = 0; i < nxd; ++i) p.add(id++, x0 + (i + 0.5) * d, y0 + (j + 0.5) * d, 0.5 * d, rho);
-}
-
-// A hexagonal (close-packed) block of touching equal disks, rows offset by d/2.
-void add_hex_block(ParticleStore& p, double x0, double y0, long per_row, long rows, double d, double rho) {
-  uint64_t id = p.size() + 1;
-  for (long j = 0; j < rows; ++j)
-    for (long i = 0; i < per_row; ++i)
-      p.add(id++, x0 + (i + 0.5 + 0.5 * (j % 2)) * d, y0 + 0.5 * d + j * d * std::sqrt(3.0) / 2.0, 0.5 * d, rho);
-}
-
-double max_abs(const std::vector<double>& v) {
-  double m = 0;
-  for (double a : v) m = std::max(m, std::fabs(a));
-  return m;
-}
 
 // Net mass inflow rate through the grid's boundary (kg/s per metre), with the face densities of
 // the fluid's own pressure equation (face averages of eps and rho, boundary faces take the cell).

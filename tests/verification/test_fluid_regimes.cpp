@@ -26,6 +26,9 @@
 #include "walls/wall.hpp"
 
 using namespace mhslide;
+using mhslide::testing::add_hex_block;
+using mhslide::testing::add_square_lattice;
+using mhslide::testing::max_abs;
 using Catch::Detail::Approx;
 using mhslide::testing::OneOmpThread;
 
@@ -50,33 +53,6 @@ UnbondedJiangParams elastic_law(double kn, double ks, double damping_ratio) {
   return p;
 }
 
-// A square lattice of touching equal disks, nxd x nyd, lower-left corner (x0, y0).
-void add_square_lattice(ParticleStore& p, double x0, double y0, long nxd, long nyd, double d, double rho) {
-  uint64_t id = p.size() + 1;
-  for (long j = 0; j < nyd; ++j)
-    for (long i = 0; i < nxd; ++i) p.add(id++, x0 + (i + 0.5) * d, y0 + (j + 0.5) * d, 0.5 * d, rho);
-}
-
-// A hexagonal block of touching equal disks, rows offset by d/2 (even rows start at x0 + d/2).
-void add_hex_block(ParticleStore& p, double x0, double y0, long per_row, long rows, double d, double rho) {
-  uint64_t id = p.size() + 1;
-  for (long j = 0; j < rows; ++j)
-    for (long i = 0; i < per_row; ++i)
-      p.add(id++, x0 + (i + 0.5 + 0.5 * (j % 2)) * d, y0 + 0.5 * d + j * d * std::sqrt(3.0) / 2.0, 0.5 * d, rho);
-}
-
-double max_abs(const std::vector<double>& v) {
-  double m = 0;
-  for (double a : v) m = std::max(m, std::fabs(a));
-  return m;
-}
-
-// Sum over cells of eps_3D rho V_cell: the pore water's mass (kg per metre).
-double pore_water_mass(const FluidState& s) {
-  double m = 0;
-  for (std::size_t c = 0; c < s.eps.size(); ++c) m += s.eps[c] * s.rho[c];
-  return m * s.dx * s.dy;
-}
 
 // The disks' own mass and their inertial mass with the riding pore water, sum m and sum m/f.
 void disk_masses(const DemSystem& sys, double& own, double& inertial) {
@@ -290,7 +266,7 @@ Push push_block(bool fluid_on, FluidRegime regime, double a0, double ramp, doubl
   // The masses at rest (every disk inside one cell); at the end the block has moved 1/60 of a
   // cell and the edge cells' caps beyond the grid change the riding water by 0.2 % (reported).
   disk_masses(sys, out.m_disks, out.m_inertial);
-  if (fluid_on) out.m_pore = pore_water_mass(fluid.state);
+  if (fluid_on) out.m_pore = fluid.total_mass();
   const RampedAcceleration motion{a0, ramp};
   double sum = 0, next_sample = 0;
   long count = 0;
@@ -497,7 +473,7 @@ Resonance layer_resonance(const Layer& layer, bool fluid_on, FluidRegime regime)
   Resonance out;
   auto& p = sys.particles;
   disk_masses(sys, out.m_disks, out.m_inertial);
-  if (fluid_on) out.m_pore = pore_water_mass(fluid.state);
+  if (fluid_on) out.m_pore = fluid.total_mass();
   double num = 0, den = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     const double phi = std::sin(kPi * p.y[i] / (2 * H)) * std::sin(kPi * p.x[i] / W);
