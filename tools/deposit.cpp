@@ -50,6 +50,9 @@ int main(int argc, char** argv) {
     ps.real("equilibrium_max_speed", p.equilibrium_max_speed, "m/s", "Equilibrium: largest disk speed below this", 1e-9, 10);
     ps.real("equilibrium_rattler_fraction", p.equilibrium_rattler_fraction, "-",
             "Final equilibrium: at most this fraction of the disks may exceed equilibrium_max_speed (rattlers; counted)", 0, 0.01);
+    ps.real("hold_depth_layers", p.hold_depth_layers, "layers",
+            "Hold the disks deeper than this many layer thicknesses below the layer being poured fixed while it is "
+            "pressed (the final relaxation frees them; 0: integrate every disk throughout)", 0, 1000);
     ps.integer("max_steps_per_layer", p.max_steps_per_layer, "-", "Step budget of one layer's compaction", 1);
     ps.integer("max_final_steps", p.max_final_steps, "-", "Step budget of the final relaxation (exceeded: exit 1)", 1);
     ps.flag("stop_after_checkpoint", stop_after_checkpoint, "Stop after the first checkpoint without writing --out (testing resume)");

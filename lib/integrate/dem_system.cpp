@@ -267,6 +267,16 @@ void DemSystem::rebuild_neighbors() {
   }
   // cell_members: the particles of each cell, in ascending index.
   std::vector<uint32_t>& members = order;
+  // The held prefix: the cell rows wholly below hold_below_y (sorted order: a prefix of the arrays).
+  held_ = held_boundary_ = 0;
+  if (settings.sort_particles && std::isfinite(hold_below_y) && hold_below_y > y0) {
+    const long row = std::min(ncy, static_cast<long>(std::floor((hold_below_y - y0) / cell)));
+    if (row >= 1) {
+      held_ = cell_start[static_cast<std::size_t>(row * ncx)];
+      held_boundary_ = cell_start[static_cast<std::size_t>((row - 1) * ncx)];
+      for (uint32_t i = 0; i < held_; ++i) { p.vx[i] = p.vy[i] = p.omega[i] = 0.0; }
+    }
+  }
 
   // 3. Pair list (half stencil: own cell with j > i, then the four forward cells).
   auto& c = contacts;
@@ -457,15 +467,19 @@ void DemSystem::compute_forces(const Law& law, bool book, bool measure) {
     // A private copy: nothing the loop writes can alias the law's constants, so the compiler keeps
     // their derived values (square roots of the stiffnesses) out of the contact loop.
     const Law law_local = law;
+    const uint32_t held = held_;
     const int tid = omp_thread_id();
     const int nt = omp_threads_now();
     // Each thread takes a run of disks with an equal share of the neighbour pairs (the work), not
     // of the disks: on a slope the dense, bonded ground has more pairs per disk than the surface.
+    // (Held disks below held_boundary_ pair only with held disks: skipped.)
+    const uint32_t b0 = held_boundary_ <= n ? held_boundary_ : 0;
     auto split = [&](int t) -> uint32_t {
-      if (t <= 0) return 0;
+      if (t <= 0) return b0;
       if (t >= nt) return n;
-      const uint64_t target = (static_cast<uint64_t>(start[n]) + n) * t / nt;  // pairs + one per disk
-      uint32_t lo = 0, hi = n;
+      const uint64_t w0 = static_cast<uint64_t>(start[b0]) + b0;
+      const uint64_t target = w0 + (static_cast<uint64_t>(start[n]) + n - w0) * t / nt;  // pairs + one per disk
+      uint32_t lo = b0, hi = n;
       while (lo < hi) {
         const uint32_t mid = lo + (hi - lo) / 2;
         if (static_cast<uint64_t>(start[mid]) + mid < target) lo = mid + 1;
@@ -496,8 +510,10 @@ void DemSystem::compute_forces(const Law& law, bool book, bool measure) {
       const double rvxi = rvx[i], rvyi = rvy[i], romi = rom[i];
       double fxi = 0, fyi = 0, tqi = 0;
       [[maybe_unused]] double dfxi = 0, dfyi = 0, dtqi = 0;
+      const bool held_i = i < held;
       for (uint32_t e = start[i]; e < start[i + 1]; ++e) {
         const uint32_t j = partner[e];
+        if (held_i && j < held) continue;  // both held: the contact keeps its state
         const double dx = X[j] - xi, dy = Y[j] - yi;
         const double rj = R[j], rsum = ri + rj;
         const double d2 = dx * dx + dy * dy;
@@ -547,8 +563,8 @@ void DemSystem::compute_forces(const Law& law, bool book, bool measure) {
         if (measure) force_sum += std::sqrt(f.normal * f.normal + f.shear * f.shear);
         ++touching;
       }
-      // Disk-wall contacts: the wall plays j, with the disk's mass and R_bar = r_i.
-      for (uint32_t e = c.wall_start[i]; e < c.wall_start[i + 1]; ++e) {
+      // Disk-wall contacts: the wall plays j, with the disk's mass and R_bar = r_i (none for a held disk).
+      for (uint32_t e = held_i ? c.wall_start[i + 1] : c.wall_start[i]; e < c.wall_start[i + 1]; ++e) {
         const uint32_t w = c.wall_id[e];
         const Wall& wall = walls[w];
         ContactHistory& h = c.wall_history[e];
@@ -739,6 +755,7 @@ void DemSystem::first_half_kick_and_drift() {
   const double* __restrict RHO = p.density.data();
   const ExternalView ext(external, n);
   const int nthreads = threads();
+  const uint32_t held = std::min<uint32_t>(held_, n);
   [[maybe_unused]] const Dash* DS = nullptr;
   [[maybe_unused]] const bool has_ext = ext.fx != nullptr;
   [[maybe_unused]] const double hh = 0.5 * h;
@@ -751,7 +768,7 @@ void DemSystem::first_half_kick_and_drift() {
   {
     [[maybe_unused]] KickLedger led;
 #pragma omp for schedule(static) reduction(max : maxd2)
-    for (uint32_t i = 0; i < n; ++i) {
+    for (uint32_t i = held; i < n; ++i) {  // held disks stay put
       // Gravity less the static buoyancy (if on): the body force per unit mass.
       const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
       const double fgx = MS[i] * gx * bf, fgy = MS[i] * gy * bf;
@@ -838,6 +855,7 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   const double* __restrict Y = p.y.data();
   const ExternalView ext(external, n);
   const int nthreads = threads();
+  const uint32_t held = std::min<uint32_t>(held_, n);
   [[maybe_unused]] const Dash* DS = nullptr;
   [[maybe_unused]] const bool has_ext = ext.fx != nullptr;
   [[maybe_unused]] const double hh = 0.5 * h;
@@ -850,7 +868,7 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   {
     [[maybe_unused]] KickLedger led;
 #pragma omp for schedule(static) reduction(max : maxv2) reduction(+ : unbalanced, bad)
-    for (uint32_t i = 0; i < n; ++i) {
+    for (uint32_t i = held; i < n; ++i) {
       const double bf = buoy.enabled ? 1.0 - buoy.density_at(Y[i], gmag) / RHO[i] : 1.0;
       const double fgx = MS[i] * gx * bf, fgy = MS[i] * gy * bf;
       const double Fx = FX[i] + fgx + ext.force_x(i), Fy = FY[i] + fgy + ext.force_y(i);
@@ -903,7 +921,7 @@ void DemSystem::second_half_kick(bool measure_now, StepMeasures* out) {
   }
   if (out) {
     out->max_speed = std::sqrt(maxv2);
-    out->mean_unbalanced_force = n ? unbalanced / n : 0;
+    out->mean_unbalanced_force = n > held ? unbalanced / (n - held) : 0;
     out->mean_contact_force = touching_ ? contact_force_sum_ / static_cast<double>(touching_) : 0;
     out->touching_contacts = touching_;
   }
@@ -991,14 +1009,15 @@ StepMeasures DemSystem::measure() const {
   StepMeasures m;
   const auto& p = particles;
   double maxv2 = 0, unb = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
+  const std::size_t held = std::min<std::size_t>(held_, p.size());  // held disks: no current forces
+  for (std::size_t i = held; i < p.size(); ++i) {
     maxv2 = std::max(maxv2, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i]);
     const double bf = buoyancy.enabled ? 1.0 - buoyancy.density_at(p.y[i], norm(gravity)) / p.density[i] : 1.0;
     const double Fx = p.fx[i] + p.mass[i] * gravity.x * bf, Fy = p.fy[i] + p.mass[i] * gravity.y * bf;
     unb += std::sqrt(Fx * Fx + Fy * Fy);
   }
   m.max_speed = std::sqrt(maxv2);
-  m.mean_unbalanced_force = p.size() ? unb / p.size() : 0;
+  m.mean_unbalanced_force = p.size() > held ? unb / static_cast<double>(p.size() - held) : 0;
   m.mean_contact_force = touching_ ? contact_force_sum_ / static_cast<double>(touching_) : 0;
   m.touching_contacts = touching_;
   return m;

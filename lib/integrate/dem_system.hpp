@@ -157,6 +157,13 @@ class DemSystem {
   StepMeasures measure() const;
 
   void rebuild_neighbors();
+  // Holding (a deposit's deep layers while the next is poured): disks in the neighbour grid's cell
+  // rows wholly below hold_below_y (m) are held fixed from the next neighbour rebuild on: not
+  // integrated (velocities zero), their mutual contacts not evaluated, their contacts with free
+  // disks evaluated for the free side. Needs settings.sort_particles (the held disks are then the
+  // first held_count() in the arrays). -inf (the default): none held, the behaviour bit for bit.
+  double hold_below_y = -std::numeric_limits<double>::infinity();
+  std::size_t held_count() const { return held_; }
   // Removes the particles with keep[k] == 0 with their contacts (bonds included) and rebuilds
   // the lists; returns how many went.
   std::size_t remove_particles(const std::vector<uint8_t>& keep);
@@ -216,6 +223,9 @@ class DemSystem {
   double energy_kinetic0_ = 0, energy_elastic0_ = 0;
   double contact_force_sum_ = 0;
   std::size_t touching_ = 0;
+  // Held prefix (hold_below_y): disks [0, held_) are held; the force loop starts at
+  // held_boundary_ (the held disks of the row below the first free one, whose pairs reach it).
+  uint32_t held_ = 0, held_boundary_ = 0;
 };
 
 }  // namespace mhslide

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 
 #include "core/constants.hpp"
@@ -180,10 +181,12 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p, const std::fun
     sys.walls[piston].active = true;
     sys.walls[piston].velocity = {0, 0};
     set_friction(sys, p.compaction_friction);
+    sys.hold_below_y = p.hold_depth_layers > 0 ? base - p.hold_depth_layers * h_final : -std::numeric_limits<double>::infinity();
     sys.contacts.clear();
     sys.set_pending_contacts(records);
     sys.lists_restored = sys.forces_restored = false;
     sys.initialize();
+    const long held_at_start = static_cast<long>(sys.held_count());
 
     // Press to target_top (servo on position, capped by stress), then relax to equilibrium.
     long steps = 0;
@@ -209,8 +212,8 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p, const std::fun
           break;
         }
         char extra[160];
-        std::snprintf(extra, sizeof extra, "layer %ld/%ld  N=%zu  piston gap %.3g m  stress %.3g Pa  ratio %.2e  vmax %.2e",
-                      layer, p.layers, sys.particles.size(), err, sigma, m.unbalanced_ratio(), m.max_speed);
+        std::snprintf(extra, sizeof extra, "layer %ld/%ld  N=%zu (%zu held)  piston gap %.3g m  stress %.3g Pa  ratio %.2e  vmax %.2e",
+                      layer, p.layers, sys.particles.size(), sys.held_count(), err, sigma, m.unbalanced_ratio(), m.max_speed);
         prog.update(static_cast<double>(layer - 1), extra);
       }
     }
@@ -224,6 +227,9 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p, const std::fun
     rep.layer_top.push_back(target_top);
     rep.layer_target_void_ratio.push_back(e_i);
     rep.layer_steps.push_back(steps);
+    if (p.hold_depth_layers > 0)
+      log_info("deposit: layer " + std::to_string(layer) + " pressed in " + std::to_string(steps) + " steps with " +
+               std::to_string(held_at_start) + " of " + std::to_string(sys.particles.size()) + " disks held");
     rep.total_steps += steps;
     base = target_top;
     if (on_layer_done) {  // the last one too: a final relaxation that fails can be retried from it
@@ -239,6 +245,7 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p, const std::fun
 
   // Final relaxation under gravity with the study's friction, piston gone.
   set_friction(sys, final_friction);
+  sys.hold_below_y = -std::numeric_limits<double>::infinity();
   sys.rebuild_neighbors();
   long steps = 0;
   bool settled = false;

@@ -40,6 +40,10 @@ struct DepositParams {
   // paper-scale deposit of 1.5e5 disks kept a few at 0.2-1 m/s while the unbalanced ratio fell to
   // 3e-7). Their number and top speed are reported. floor(fraction x N) = 0 for the demo.
   double equilibrium_rattler_fraction = 1e-4;
+  // Disks deeper than this many layer thicknesses below the bottom of the layer being poured are
+  // held fixed while it is poured and pressed (DemSystem::hold_below_y); the final relaxation
+  // frees them all. 0: none held (every disk integrated throughout).
+  double hold_depth_layers = 0.0;
   long max_steps_per_layer = 400000;
   long max_final_steps = 2000000;
   // Keep the last layer's piston as a fixed lid through the final relaxation and in the result
