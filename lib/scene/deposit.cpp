@@ -247,6 +247,9 @@ DepositReport run_deposit(DemSystem& sys, const DepositParams& p, const std::fun
   set_friction(sys, final_friction);
   sys.hold_below_y = -std::numeric_limits<double>::infinity();
   sys.rebuild_neighbors();
+  // Disks held until now carry the forces of their last free step: evaluate them all afresh so
+  // the first half kick of the relaxation starts from the current contacts.
+  if (p.hold_depth_layers > 0) sys.evaluate_forces_frozen_history();
   long steps = 0;
   bool settled = false;
   StepMeasures m;
