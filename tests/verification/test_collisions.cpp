@@ -21,6 +21,7 @@
 #include "core/error.hpp"
 #include "integrate/dem_system.hpp"
 #include "particles/particle_store.hpp"
+#include "deposit_test_helpers.hpp"
 #include "scene/deposit.hpp"
 #include "walls/wall.hpp"
 
@@ -415,15 +416,7 @@ TEST_CASE("statics: wall reactions of a settled deposit carry its weight", "[ver
   DemSystem sys;
   sys.settings.jiang = law(0.6, 0.1, 0.1, 0.5);
   sys.settings.threads = 1;
-  DepositParams dp;
-  dp.box_width = 0.15;
-  dp.box_height = 0.12;
-  dp.deposit_height = 0.1;
-  dp.layers = 3;
-  dp.gravity = 9.81 * 10;
-  dp.psd.d_min = 0.006;
-  dp.psd.d50 = 0.0076;
-  dp.psd.d_max = 0.009;
+  const DepositParams dp = test::small_deposit_params();
   const DepositReport rep = run_deposit(sys, dp);
   double weight = 0, reaction_y = 0, contact_fy = 0;
   for (std::size_t i = 0; i < sys.particles.size(); ++i) {

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "integrate/dem_system.hpp"
+#include "deposit_test_helpers.hpp"
 #include "scene/deposit.hpp"
 
 using namespace mhslide;
@@ -20,15 +21,7 @@ DemSystem settled_deposit() {
   DemSystem sys;
   sys.settings.threads = 1;
   sys.settings.jiang.plastic_ratio = 0.6;
-  DepositParams dp;
-  dp.box_width = 0.15;
-  dp.box_height = 0.12;
-  dp.deposit_height = 0.1;
-  dp.layers = 3;
-  dp.gravity = 9.81 * 10;
-  dp.psd.d_min = 0.006;
-  dp.psd.d50 = 0.0076;
-  dp.psd.d_max = 0.009;
+  const DepositParams dp = test::small_deposit_params();
   run_deposit(sys, dp);
   return sys;
 }
@@ -94,7 +87,7 @@ TEST_CASE("holding: held disks stay put, carry the free ones, and nothing held i
   double weight = 0, support = 0, mean_y_held = 0, mean_y_plain = 0;
   std::size_t nf = 0;
   for (std::size_t i = n_held; i < held.particles.size(); ++i) {
-    weight += held.particles.mass[i] * 9.81 * 10;
+    weight += held.particles.mass[i] * -held.gravity.y;  // the deposit's 10 g
     support += held.particles.fy[i];
     mean_y_held += held.particles.y[i];
     ++nf;
