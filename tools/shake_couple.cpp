@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   CoupledRunParams p;
   DemSettings settings;
   std::string fluid_switch = "on", drag_law = "ergun-wen-yu", mapping = "sphere-to-disk", fluid_model = "A", frames = "5,12,15,50,500,2000";
-  std::string shaking_switch = "on", fluid_regime = "auto";
+  std::string shaking_switch = "on", fluid_regime = "auto", drained_interaction = "darcy";
   std::string boundary_kind[4] = {"static", "static", "static", "static"};
   double sea_level = -1.0;
   bool resume = false;
@@ -71,6 +71,10 @@ int main(int argc, char** argv) {
               "Fluid momentum form: auto (drained below drained_porosity, dynamic above dynamic_porosity, blended "
               "between), dynamic (full locally averaged equations everywhere), drained (no fluid inertia wherever there "
               "is solid); docs/fluid.md, \"Regimes\"", {"auto", "dynamic", "drained"});
+    ps.choice("drained_interaction", drained_interaction,
+              "Fluid-particle forces in drained cells: darcy (the drag law at the slip times the inertia weight w, so "
+              "Darcy's limit where the fluid has no inertia, and Magnus lift times w) or full (the law and Magnus at each "
+              "disk's own slip everywhere, before 2026-12-18); docs/fluid.md, \"Regimes\"", {"darcy", "full"});
     ps.real("drained_porosity", p.fluid_params.regime.drained_porosity, "-",
             "3D porosity at and below which a cell is drained (auto; the packed slope is near 0.40)", 0.0, 1.0);
     ps.real("dynamic_porosity", p.fluid_params.regime.dynamic_porosity, "-",
@@ -135,6 +139,7 @@ int main(int argc, char** argv) {
     p.fluid_params.model = fluid_model == "B" ? FluidModel::B : FluidModel::A;
     p.checkpoint_path = checkpoint_path_for(ctx.out_path);
     p.fluid_params.regime.regime = parse_fluid_regime(fluid_regime);
+    p.coupling.drained_darcy = drained_interaction == "darcy";
     if (!(p.fluid_params.regime.drained_porosity < p.fluid_params.regime.dynamic_porosity))
       throw InputError("drained_porosity must be below dynamic_porosity (the band in which the two forms blend)");
     const char* side_label[4] = {"left", "right", "bottom", "top"};

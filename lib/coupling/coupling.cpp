@@ -270,6 +270,10 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
   const bool model_b = fluid.params.model == FluidModel::B;
   const DragLaw law = params.drag_law;
   const MagnusParams mp = params.magnus_params;
+  // The inertia weight w of each disk's cell (fluid_regime.hpp) scales the slip the drag law sees
+  // and the Magnus lift: the drained form has no inertial fluid-particle interaction.
+  const FluidRegimeParams regime = fluid.params.regime;
+  const bool weighted = params.drained_darcy && regime.regime != FluidRegime::dynamic;
   // The grid and the fields as locals (the stores to the disks' arrays cannot alias them).
   const double x0 = s.x0, y0 = s.y0, dx = s.dx, dy = s.dy;
   const double* EPS = s.eps.data();
@@ -314,7 +318,7 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
     const long off = lo * nx;
     constexpr long kBlock = 128;
     long cell_of[kBlock], col_of[kBlock], row_of[kBlock];
-    double wxs[kBlock], wys[kBlock], ws[kBlock], scales[kBlock];
+    double wxs[kBlock], wys[kBlock], ws[kBlock], scales[kBlock], weights[kBlock];
     for (long b0 = b; b0 < e; b0 += kBlock) {
       const long nb = std::min(kBlock, e - b0);
       // Pass 1: the cell, the fluid velocity, the drag rate.
@@ -348,8 +352,11 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
         wxs[k] = wx;
         wys[k] = wy;
         ws[k] = w;
-        // Drag: F = k V_s (u - v) on the sphere, as a rate on the disk's velocity.
-        double kd = drag ? drag_force_coefficient(law, fp, EPS[c], d, w) : 0.0;
+        // Drag: F = k V_s (u - v) on the sphere, as a rate on the disk's velocity; the law is taken
+        // at the slip times the cell's inertia weight (Darcy's limit in a drained cell).
+        const double weight = weighted ? fluid_inertia_weight(regime, EPS[c]) : 1.0;
+        weights[k] = weight;
+        double kd = drag ? drag_force_coefficient(law, fp, EPS[c], d, weight * w) : 0.0;
         if (model_b) kd /= EPS[c];
         ext_k[i] = kd * rate_per_k;
         max_rate = std::max(max_rate, ext_k[i] * ext_if[i]);
@@ -403,7 +410,12 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
         const long i = b0 + k;
         const double d = 2 * PR[i];
         double fm_abs;
-        const Vec2 fm = magnus_force(mp, RHO[c], fp.viscosity, d, {-wxs[k], -wys[k]}, POM[i], ws[k], fm_abs);
+        Vec2 fm = magnus_force(mp, RHO[c], fp.viscosity, d, {-wxs[k], -wys[k]}, POM[i], ws[k], fm_abs);
+        if (weights[k] < 1.0) {  // a drained or blended cell: the lift is an inertial force of the fluid
+          fm.x *= weights[k];
+          fm.y *= weights[k];
+          fm_abs *= weights[k];
+        }
         ext_fx[i] += fm.x * scales[k];
         ext_fy[i] += fm.y * scales[k];
         ForceSums& m = sums[c - off];

@@ -24,6 +24,11 @@ struct CouplingParams {
   bool pressure_gradient = true;  // Model A: -V_s grad p (buoyancy included); Model B: -V_s grad p_h (Archimedes)
   bool magnus = true;
   MagnusParams magnus_params;
+  // Drained cells (fluid_regime.hpp): true takes the fluid's inertial share of the interaction out
+  // with its inertia, by the cell's inertia weight w: the drag law at the slip w |u - v| (so Darcy's
+  // slow-flow limit at w = 0, the full law at w = 1) and Magnus lift times w (docs/fluid.md,
+  // "Regimes"). false: the full law and Magnus at the disk's own slip in every cell.
+  bool drained_darcy = true;
   ForceMapping mapping = ForceMapping::sphere_to_disk;
   bool exact_porosity = true;  // exact disk-cell overlap areas; false: the n x n subsample
   long subsample = 4;  // n x n points per disk for the subsampled porosity

@@ -1079,6 +1079,9 @@ TEST_CASE("force balance: particle forces vs the reaction on the fluid for both 
     std::fill(fluid.state.v.begin(), fluid.state.v.end(), -0.1);
     Coupling cpl;
     cpl.params.mapping = mapping;
+    // The law at each disk's own slip in these packed cells (the drained interaction has its own
+    // test in test_fluid_regimes.cpp).
+    cpl.params.drained_darcy = false;
     cpl.params.pressure_gradient = false;  // external.fx/fy then carry the Magnus force alone
     // The coupling's order: porosity, then the forces at that porosity, then the cell drag fields from them.
     cpl.map_particles_to_fluid(sys, fluid);
@@ -1158,7 +1161,8 @@ TEST_CASE("Model B hydrostatic rest: a fixed packed block under the fluid at 100
     const double b = kPi * r * r * fluid.hydrostatic_density(sys.particles.y[i]) * g;
     worst_buoy = std::max({worst_buoy, std::fabs(sys.external.fy[i] - b) / b, std::fabs(sys.external.fx[i]) / b});
     const double eps = fluid.porosity_at(sys.particles.x[i], sys.particles.y[i]);
-    const double w = std::hypot(sys.external.ux[i], sys.external.uy[i]);  // the disks are at rest
+    // The disks are at rest; the law sees the slip times the cell's inertia weight (docs/fluid.md, "Regimes").
+    const double w = fluid_inertia_weight(fluid.params.regime, eps) * std::hypot(sys.external.ux[i], sys.external.uy[i]);
     const double rate = drag_ergun_wen_yu(fluid.params.properties, eps, 2 * r, w) / eps / rho_p;
     worst_rate = std::max(worst_rate, std::fabs(sys.external.drag_rate[i] - rate) / rate);
   }
@@ -1288,6 +1292,9 @@ TEST_CASE("Model B force balance: drag over eps, the Archimedes force and the re
     // Model B, Magnus on, in the coupling's order: porosity, forces, cell drag fields from them.
     Coupling cpl;
     cpl.params.mapping = mapping;
+    // The law at each disk's own slip in these packed cells (the drained interaction has its own
+    // test in test_fluid_regimes.cpp).
+    cpl.params.drained_darcy = false;
     cpl.map_particles_to_fluid(sys, fluid);
     cpl.fluid_forces_on_particles(sys, fluid);
     cpl.map_particles_to_fluid(sys, fluid);

@@ -1252,3 +1252,70 @@ TEST_CASE("item-8 column: a saturated column under a surcharge at 1 Pa s runs st
     }
   }
 }
+
+// =============================================================================================
+TEST_CASE("drained interaction: a drained cell's drag is Darcy's at any slip and carries no Magnus lift; open water keeps the full law",
+          "[verification]") {
+  const OneOmpThread one_thread;
+  // Two packed cells of 4 x 4 touching d50 disks (2D solid fraction pi/4, eps_3D 0.40: w = 0 under
+  // auto) and one cell of 4 d x 4 d holding a single disk (eps_3D 0.99: w = 1), all at rest and
+  // spinning at 300 rad/s, in a uniform flow of 2 m/s: a slip at which Ergun's inertial term is
+  // about 120 times its viscous one (1.75 rho w d eps/(150 (1 - eps) mu) at eps = 0.40), so a drag that kept it
+  // could not pass for Darcy's by accident. Expected (docs/fluid.md, "Regimes"): with
+  // drained_interaction = darcy (the default) the packed disks' drag coefficient is the law's
+  // slow-flow limit, k(eps, d, 0), to round-off (1e-10: the rate k/rho_s read back times rho_s), and their Magnus lift is zero; the lone disk gets
+  // the full law at its slip and the full lift. With darcy off, or in the dynamic regime, every disk
+  // gets the full law and the lift.
+  const double d = kD, omega = 300.0, slip = 2.0;
+  auto run = [&](FluidRegime regime, bool darcy, std::vector<double>& k, std::vector<double>& lift, std::vector<double>& eps) {
+    DemSystem sys;
+    sys.gravity = {0.0, -kStandardGravity};
+    add_square_lattice(sys.particles, 0.0, 0.0, 8, 4, d, kRhoS);  // cells (0, 0) and (1, 0)
+    sys.particles.add(sys.particles.size() + 1, 14.0 * d, 2.0 * d, 0.5 * d, kRhoS);  // alone in cell (3, 0)
+    for (std::size_t i = 0; i < sys.particles.size(); ++i) sys.particles.omega[i] = omega;
+    sys.particles.update_derived();
+    FluidParams fp = testing::water_grid(0.0, 0.0, 16.0 * d, 8.0 * d, 4, 2);  // the upper row of cells: open water
+    fp.regime.regime = regime;
+    Fluid fluid;
+    fluid.initialize(fp, kStandardGravity);
+    std::fill(fluid.state.u.begin(), fluid.state.u.end(), slip);
+    Coupling cpl;
+    cpl.params.drained_darcy = darcy;
+    cpl.params.pressure_gradient = false;  // external fx/fy then carry the Magnus lift alone
+    cpl.map_particles_to_fluid(sys, fluid);
+    cpl.fluid_forces_on_particles(sys, fluid);
+    k.clear();
+    lift.clear();
+    eps.clear();
+    for (std::size_t i = 0; i < sys.particles.size(); ++i) {
+      k.push_back(sys.external.drag_rate[i] * sys.particles.density[i]);  // sphere-to-disk: rate = k / rho_s
+      lift.push_back(std::hypot(sys.external.fx[i], sys.external.fy[i]));
+      eps.push_back(fluid.state.eps[static_cast<std::size_t>(fluid.cell_index_at(sys.particles.x[i], sys.particles.y[i]))]);
+    }
+  };
+  const FluidProperties water{kRhoF, 1e-3};
+  std::vector<double> k, lift, eps;
+  run(FluidRegime::automatic, true, k, lift, eps);
+  const std::size_t lone = k.size() - 1;
+  REQUIRE(eps[0] <= 0.6);  // drained (0.40)
+  REQUIRE(eps[lone] > 0.95);
+  for (std::size_t i = 0; i < lone; ++i) {
+    INFO("packed disk " << i);
+    CHECK(k[i] == Approx(drag_ergun_wen_yu(water, eps[i], d, 0.0)).epsilon(1e-10));
+    CHECK(lift[i] == 0.0);
+  }
+  const double k_full_packed = drag_ergun_wen_yu(water, eps[0], d, slip);
+  CHECK(k_full_packed > 15.0 * drag_ergun_wen_yu(water, eps[0], d, 0.0));  // the slip is deep in Forchheimer's range
+  CHECK(k[lone] == Approx(drag_ergun_wen_yu(water, eps[lone], d, slip)).epsilon(1e-10));
+  const double lift_lone = lift[lone];
+  CHECK(lift_lone > 0.0);
+  for (FluidRegime regime : {FluidRegime::automatic, FluidRegime::dynamic}) {
+    run(regime, regime == FluidRegime::dynamic, k, lift, eps);  // auto with darcy off; dynamic with darcy on (no effect)
+    INFO("regime " << fluid_regime_name(regime));
+    for (std::size_t i = 0; i < lone; ++i) {
+      CHECK(k[i] == Approx(k_full_packed).epsilon(1e-10));
+      CHECK(lift[i] > 0.0);
+    }
+    CHECK(lift[lone] == Approx(lift_lone).epsilon(1e-10));
+  }
+}
