@@ -20,6 +20,7 @@
 #include "io/hdf5.hpp"
 #include "io/state_file.hpp"
 #include "scene/biaxial.hpp"  // Fig 12: the biaxial figure code lives beside the tests that make the data
+#include "scene/lockin.hpp"   // the lock-in profile's travel-time shear speed
 
 namespace mhslide::post {
 
@@ -341,6 +342,11 @@ Input read_input(const std::string& path) {
     h5::Handle ds = h5::open_object(f, "/results/shake-couple/lockin_profile");
     if (h5::has_attribute(ds, "frequency")) in.lockin_frequency = h5::read_double_attribute(ds, "frequency");
     if (h5::has_attribute(ds, "column_height")) in.lockin_column_height = h5::read_double_attribute(ds, "column_height");
+    if (h5::exists(f, "/results/shake-couple/lockin_profile_phase")) {
+      in.lockin_phase = h5::read_1d<double>(f, "/results/shake-couple/lockin_profile_phase");
+      if (in.lockin_phase.size() != in.lockin_depth.size())
+        throw InputError(path + ": /results/shake-couple/lockin_profile_phase does not match the profile's rows (docs/state-format.md)");
+    }
   }
   return in;
 }
@@ -662,6 +668,21 @@ void lockin_profile(const Input& in, double shear_speed, double damping_ratio, O
   tab.add("depth_proto_m", z_proto);
   tab.add("amplitude_over_input", in.lockin_ratio);
   tab.add("reference_1d", reference);
+  if (!in.lockin_phase.empty()) {
+    tab.add("phase_lag_rad", in.lockin_phase);
+    // The travel-time shear speed from the lags, the rows taken from the base up (lockin.hpp).
+    std::vector<double> z_up, lag_up, ratio_up;
+    for (std::size_t k = in.lockin_depth.size(); k-- > 0;) {
+      z_up.push_back(H - s.length(in.lockin_depth[k]));
+      lag_up.push_back(in.lockin_phase[k]);
+      ratio_up.push_back(in.lockin_ratio[k]);
+    }
+    std::size_t used = 0;
+    const double v = lockin::travel_time_shear_speed(z_up, lag_up, ratio_up, f_proto, 0.1, &used);
+    out.note("lock-in profile: travel-time shear speed from the lags of the lowest " + std::to_string(used) +
+             " rows (amplitude at least 0.1 of the input's): " +
+             (std::isfinite(v) ? fmt("%.0f m/s", v) : std::string("not measurable (fewer than 3 rows)")));
+  }
   figures::write_csv(out.folder + "/lockin_profile.csv", tab);
   Plot p = plot("lockin_profile",
                 "Lock-in amplitude at " + fmt("%g Hz", f_proto) + " (prototype) over the input's, over the hold cycles,\n"

@@ -104,6 +104,7 @@ struct Input {
   bool biaxial = false;  // /results/saturations (a calibrate-biaxial file)
   // /results/shake-couple/lockin_profile (model m, amplitude over the input's) and its attributes.
   std::vector<double> lockin_depth, lockin_ratio;
+  std::vector<double> lockin_phase;  // rad, each depth's lag behind the input (empty in files of before 2026-12-18)
   double lockin_frequency = 0, lockin_column_height = 0;  // model Hz, model m
   std::size_t snapshot_count() const { return frames.empty() ? 1 : frames.size(); }
 };

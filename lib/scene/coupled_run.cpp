@@ -269,13 +269,16 @@ void sample_disk_groups(const DemSystem& sys, double input_acc, MonitoringState&
   if (lockin::ends_before(P, t)) {
     if (P.window == 0) {  // the hold cycles are over
       const auto s = lockin::solve(P);
-      M.profile_input_amplitude = lockin::fit(P, s, 0).amplitude;
+      const lockin::Fit input = lockin::fit(P, s, 0);
+      M.profile_input_amplitude = input.amplitude;
       M.profile_ratio.clear();
       M.profile_amplitude.clear();
+      M.profile_phase.clear();
       for (std::size_t k = 0; k < M.profile_depth.size(); ++k) {
-        const double a = lockin::fit(P, s, k + 1).amplitude;
-        M.profile_amplitude.push_back(a);
-        M.profile_ratio.push_back(ratio_to_input(a, M.profile_input_amplitude));
+        const lockin::Fit row = lockin::fit(P, s, k + 1);
+        M.profile_amplitude.push_back(row.amplitude);
+        M.profile_ratio.push_back(ratio_to_input(row.amplitude, M.profile_input_amplitude));
+        M.profile_phase.push_back(lockin::phase_lag(input.phase, row.phase));
       }
       M.profile_done = true;
       return;
@@ -738,6 +741,11 @@ void write_coupled_output(hid_t file, const CoupledRunReport& r, const Fluid* fl
       }
       h5::write_2d(g, "lockin_profile", table, 2);
       h5::write_1d(g, "lockin_profile_amplitude", M.profile_amplitude);
+      if (M.profile_phase.size() == M.profile_depth.size()) {  // a checkpoint of before 2026-12-18 has none
+        h5::write_1d(g, "lockin_profile_phase", M.profile_phase);
+        h5::Handle ph = h5::open_object(g, "lockin_profile_phase");
+        h5::write_attribute(ph, "units", "rad: each depth's lag behind the input at the lock-in frequency, wrapped to (-pi, pi]");
+      }
       std::vector<int32_t> counts(disks.begin(), disks.end());
       h5::write_1d(g, "lockin_profile_disks", counts);
       h5::Handle ds = h5::open_object(g, "lockin_profile");
@@ -851,7 +859,8 @@ std::vector<double*> monitoring_scalars(MonitoringState& M) {
 }
 std::vector<std::pair<std::string, std::vector<double>*>> monitoring_vectors(MonitoringState& M) {
   return {{"profile_depth", &M.profile_depth}, {"cell_mean", &M.cell_mean}, {"cell_amplitude", &M.cell_amplitude},
-          {"profile_ratio", &M.profile_ratio}, {"profile_amplitude", &M.profile_amplitude}};
+          {"profile_ratio", &M.profile_ratio}, {"profile_amplitude", &M.profile_amplitude},
+          {"profile_phase", &M.profile_phase}};
 }
 
 void write_monitoring(hid_t parent, const MonitoringState& state) {

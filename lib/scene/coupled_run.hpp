@@ -131,6 +131,7 @@ struct MonitoringState {
   bool profile_done = false;
   double profile_input_amplitude = lockin::kNaN;  // m/s^2
   std::vector<double> profile_ratio, profile_amplitude;
+  std::vector<double> profile_phase;  // rad: each depth's lag behind the input, wrapped to (-pi, pi]
 };
 
 struct CoupledRunReport {

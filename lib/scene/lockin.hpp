@@ -184,6 +184,47 @@ inline Fit fit(const Accumulator& a, const Solution& s, std::size_t c) {
   return f;
 }
 
+// How far a channel's oscillation lags the reference's, in radians wrapped to (-pi, pi]: the
+// reference's phase minus the channel's (y ~ A cos(theta + phase)).
+inline double phase_lag(double reference_phase, double channel_phase) {
+  double d = reference_phase - channel_phase;
+  d = std::remainder(d, kTwoPi);  // (-pi, pi]
+  return d <= -0.5 * kTwoPi ? d + kTwoPi : d;
+}
+
+// The shear-wave speed a vertical line's lock-in phases imply, from the travel time of the wave up
+// from the base: heights z_k above the base (increasing), their lags phi_k behind the input (rad,
+// wrapped) and amplitude ratios a_k. From the lowest point up, while a_k >= min_ratio, the lags are
+// unwrapped (each step taken within +-pi of the last) and fitted by least squares phi = phi_0 + w z / V:
+// V = w / slope, w = 2 pi frequency. A travelling wave gives its speed; a standing wave (lags that
+// stay put between nodes) gives a large or negative value, reported as it comes. NaN with fewer than
+// three points or a zero slope.
+inline double travel_time_shear_speed(const std::vector<double>& z, const std::vector<double>& lag,
+                                      const std::vector<double>& ratio, double frequency, double min_ratio,
+                                      std::size_t* used = nullptr) {
+  std::vector<double> zs, ps;
+  for (std::size_t k = 0; k < z.size() && k < lag.size() && k < ratio.size(); ++k) {
+    if (!(ratio[k] >= min_ratio) || !std::isfinite(lag[k]) || !std::isfinite(z[k])) break;
+    double phi = lag[k];
+    if (!ps.empty()) phi = ps.back() + std::remainder(phi - ps.back(), kTwoPi);
+    zs.push_back(z[k]);
+    ps.push_back(phi);
+  }
+  if (used) *used = zs.size();
+  if (zs.size() < 3) return kNaN;
+  double mz = 0, mp = 0;
+  for (std::size_t k = 0; k < zs.size(); ++k) { mz += zs[k]; mp += ps[k]; }
+  mz /= static_cast<double>(zs.size());
+  mp /= static_cast<double>(zs.size());
+  double szz = 0, szp = 0;
+  for (std::size_t k = 0; k < zs.size(); ++k) {
+    szz += (zs[k] - mz) * (zs[k] - mz);
+    szp += (zs[k] - mz) * (ps[k] - mp);
+  }
+  if (szz <= 0 || szp == 0) return kNaN;
+  return kTwoPi * frequency / (szp / szz);
+}
+
 // The q-th percentile (0..100) of the finite values, linear between the order statistics (numpy's
 // default, so that a Python check of the same values agrees); NaN if there are none. Reorders v.
 inline double percentile(std::vector<double>& v, double q) {

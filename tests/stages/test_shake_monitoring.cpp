@@ -9,6 +9,7 @@
 #include <fstream>
 #include <map>
 
+#include "core/constants.hpp"
 #include "io/hdf5.hpp"
 #include "scene/slope.hpp"
 #include "stage_helpers.hpp"
@@ -131,6 +132,13 @@ TEST_CASE("shake-couple monitoring: A and B, lock-in amplitudes and soil p' once
   }
   CHECK(h5::read_double_attribute(h5::open_object(f, "/results/shake-couple/lockin_profile"), "input_amplitude") ==
         Approx(4905.0).epsilon(1e-9));
+  // Each depth's lag behind the input, wrapped to (-pi, pi] (postprocess's travel-time V_s reads them).
+  const auto lag = h5::read_1d<double>(f, "/results/shake-couple/lockin_profile_phase");
+  REQUIRE(lag.size() == 16);
+  for (double v : lag) {
+    CHECK(v > -kPi);
+    CHECK(v <= kPi);
+  }
   // The frames carry the low-passed field: NaN in the first (no complete period yet), finite in soil at the last.
   const auto frames = h5::child_names(f, "/frames");
   REQUIRE(frames.size() == 3);
@@ -155,6 +163,7 @@ TEST_CASE("shake-couple monitoring: A and B, lock-in amplitudes and soil p' once
     CHECK(same_bits(h5::read_1d<double>(f, std::string("/history/") + name), h5::read_1d<double>(b, std::string("/history/") + name)));
   }
   CHECK(same_bits(prof.data, h5::read_2d<double>(b, "/results/shake-couple/lockin_profile").data));
+  CHECK(same_bits(lag, h5::read_1d<double>(b, "/results/shake-couple/lockin_profile_phase")));
   CHECK(same_bits(last, h5::read_2d<double>(b, "/frames/" + frames.back() + "/fluid/excess_pressure_lowpass").data));
 
   // postprocess: the seismic histories, the profile's table with the 1-D reference, Fig 9 of the
@@ -171,7 +180,7 @@ TEST_CASE("shake-couple monitoring: A and B, lock-in amplitudes and soil p' once
     std::ifstream in(path);
     return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   };
-  CHECK(text(figs / "lockin_profile.csv").rfind("depth_model_m,depth_proto_m,amplitude_over_input,reference_1d", 0) == 0);
+  CHECK(text(figs / "lockin_profile.csv").rfind("depth_model_m,depth_proto_m,amplitude_over_input,reference_1d,phase_lag_rad", 0) == 0);
   CHECK(text(figs / ("frame" + frames.back() + "_fluid_pressure.csv")).find("excess_pressure_lowpass_kPa") != std::string::npos);
   CHECK(text(figs / ("fig09_frame" + frames.back() + ".gp")).find("using 1:2:5") != std::string::npos);
   CHECK(text(figs / ("fig09_frame" + frames.front() + ".gp")).find("using 1:2:3") != std::string::npos);

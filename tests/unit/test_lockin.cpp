@@ -163,3 +163,30 @@ TEST_CASE("the lock-in profile's 1-D reference 2 e^(-xi k H)|cos kz|", "[unit]")
   CHECK(post::one_d_amplification(0.25 * vs / f, H, f, vs, 0.0) == Approx(0.0).margin(1e-12));  // a node, lambda/4 down
   CHECK(post::one_d_amplification(0.0, H, f, vs, 0.01) == Approx(2.0 * std::exp(-0.01 * k * H)).epsilon(1e-14));
 }
+
+TEST_CASE("lock-in profile: phase lags and the travel-time shear speed", "[unit]") {
+  // Lags are the reference's phase minus the channel's, wrapped to (-pi, pi].
+  CHECK(lockin::phase_lag(0.0, -0.5) == Approx(0.5).epsilon(1e-15));
+  CHECK(lockin::phase_lag(3.0, -3.0) == Approx(6.0 - 2 * kPi).epsilon(1e-14));  // 6 rad wraps to -0.28
+  CHECK(lockin::phase_lag(kPi, 0.0) == Approx(kPi).epsilon(1e-15));             // +pi stays
+  CHECK(lockin::phase_lag(0.0, kPi) == Approx(kPi).epsilon(1e-15));             // -pi becomes +pi
+  // A wave travelling up at 285 m/s, 3 Hz (lambda = 95 m), sampled every 10 m from the base: the lags
+  // wrap five times over 150 m; unwrapped and fitted they give the speed back to round-off. The
+  // rows from the first one below min_ratio up are left out (a wave scattered away higher up).
+  const double f = 3.0, vs = 285.0;
+  std::vector<double> z, lag, ratio;
+  for (int k = 0; k <= 15; ++k) {
+    z.push_back(10.0 * k);
+    lag.push_back(lockin::phase_lag(2 * kPi * f * z.back() / vs + 0.3, 0.0));
+    ratio.push_back(k < 12 ? 1.0 - 0.05 * k : 0.01);
+  }
+  std::size_t used = 0;
+  CHECK(lockin::travel_time_shear_speed(z, lag, ratio, f, 0.1, &used) == Approx(vs).epsilon(1e-10));
+  CHECK(used == 12);
+  // Two points are not a fit; a standing wave (lags stuck at 0 and pi) gives no travel time.
+  ratio[2] = 0.0;
+  CHECK(std::isnan(lockin::travel_time_shear_speed(z, lag, ratio, f, 0.1, &used)));
+  CHECK(used == 2);
+  std::vector<double> standing(z.size(), 0.0);
+  CHECK(std::isnan(lockin::travel_time_shear_speed(z, standing, std::vector<double>(z.size(), 1.0), f, 0.1)));
+}
