@@ -199,7 +199,7 @@ std::string resumable_command(const std::string& command) {
 }
 
 std::string checkpoint_fingerprint(const ToolContext& ctx) {
-  std::string fp = "[" + ctx.section + "]";
+  std::string fp = std::string("model ") + kModelRevision + "|[" + ctx.section + "]";
   if (!ctx.config_text.empty())
     for (const auto& e : case_section_entries(ctx.config_text, ctx.section, ctx.config_path)) fp += e.key + "=" + e.value + ";";
   return fp + "|" + resumable_command(ctx.command_line);
@@ -212,14 +212,28 @@ void stamp_checkpoint(hid_t checkpoint_group, const std::string& fingerprint, ui
 
 void check_checkpoint_stamp(hid_t checkpoint_group, const std::string& path, const std::string& fingerprint,
                             uint64_t threads) {
-  if (!h5::has_attribute(checkpoint_group, "fingerprint") ||
-      h5::read_string_attribute(checkpoint_group, "fingerprint") != fingerprint)
+  const std::string written =
+      h5::has_attribute(checkpoint_group, "fingerprint") ? h5::read_string_attribute(checkpoint_group, "fingerprint") : "";
+  if (written != fingerprint) {
+    // checkpoint_fingerprint's part begins "model <revision>|" (shake-couple puts the input's identity
+    // before it); a checkpoint of before 2026-12-18 has none.
+    const auto revision_of = [](const std::string& f) {
+      std::size_t at = f.rfind("model ", 0) == 0 ? 0 : f.find("|model ");
+      if (at == std::string::npos) return std::string("before 2026-12-18");
+      at = f.find("model ", at) + 6;
+      return f.substr(at, f.find('|', at) - at);
+    };
+    if (revision_of(written) != revision_of(fingerprint))
+      throw InputError("the checkpoint " + path + " was written by model revision '" + revision_of(written) +
+                       "' and this build is '" + revision_of(fingerprint) +
+                       "' (a default or a law changed since); delete it to start the stage over with this build");
     throw InputError("the checkpoint " + path + " was written with other inputs or options; delete it to start over, or "
                      "rerun with the same command");
+  }
   if (h5::has_attribute(checkpoint_group, "threads")) {
-    const uint64_t written = h5::read_uint_attribute(checkpoint_group, "threads");
-    if (written != threads)
-      log_warning("the checkpoint was written with " + std::to_string(written) + " threads and this run uses " +
+    const uint64_t written_threads = h5::read_uint_attribute(checkpoint_group, "threads");
+    if (written_threads != threads)
+      log_warning("the checkpoint was written with " + std::to_string(written_threads) + " threads and this run uses " +
                   std::to_string(threads) + ": the result will not be bit-identical to an uninterrupted run");
   }
 }

@@ -20,6 +20,8 @@
 #include "integrate/dem_system.hpp"
 #include "io/hdf5.hpp"
 #include "io/state_file.hpp"
+#include "scene/tool_runner.hpp"
+#include "mhslide/version.hpp"
 #include "walls/wall.hpp"
 
 using namespace mhslide;
@@ -466,4 +468,36 @@ TEST_CASE("a file with only the required datasets reads with the documented defa
   }
   DemSystem other;
   REQUIRE_THROWS_WITH(read_state(path, other, {}), Contains(path) && Contains("/particles/density"));
+}
+
+TEST_CASE("a checkpoint of another model revision is refused naming both revisions", "[unit]") {
+  // The stamp's fingerprint begins "model <revision>|" (checkpoint_fingerprint; shake-couple puts the
+  // input's identity before it). A checkpoint of an older model must not be continued under this one.
+  const fs::path path = fs::temp_directory_path() / ("mhslide_revision_" + std::to_string(getpid()) + ".h5");
+  const std::string here = std::string("model ") + kModelRevision + "|[shake-couple]|--in a.h5 ";
+  const auto message = [&](const std::string& written, const std::string& now) -> std::string {
+    {
+      h5::Handle f = h5::create_file(path.string());
+      h5::Handle g = h5::create_group(f, "/checkpoint");
+      stamp_checkpoint(g, written, 1);
+    }
+    h5::Handle f = h5::open_file(path.string());
+    h5::Handle g = h5::open_group(f, "/checkpoint");
+    try {
+      check_checkpoint_stamp(g, path.string(), now, 1);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  CHECK(message(here, here).empty());
+  CHECK(message("input-7|" + here, "input-7|" + here).empty());
+  const std::string older = message("model 2026-12-01 old|[shake-couple]|--in a.h5 ", here);
+  CHECK(older.find("model revision '2026-12-01 old'") != std::string::npos);
+  CHECK(older.find(std::string("this build is '") + kModelRevision + "'") != std::string::npos);
+  const std::string legacy = message("input-7|[shake-couple]|--in a.h5 ", "input-7|" + here);
+  CHECK(legacy.find("'before 2026-12-18'") != std::string::npos);
+  const std::string options = message(std::string("model ") + kModelRevision + "|[shake-couple]|--in b.h5 ", here);
+  CHECK(options.find("other inputs or options") != std::string::npos);
+  fs::remove(path);
 }
