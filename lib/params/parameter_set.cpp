@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 namespace mhslide {
@@ -27,6 +28,14 @@ std::string ParameterSet::names(const std::string& key) const {
 CLI::Option* ParameterSet::real(const std::string& key, double& value, const std::string& unit,
                                 const std::string& doc, double lo, double hi) {
   auto* o = app_.add_option(names(key), value, with_unit(doc, unit))->capture_default_str();
+  // NaN compares false with every bound, so a range check alone lets it through (and a NaN duration
+  // or time step then hangs a run): refused for every real parameter, bounded or not.
+  o->check(CLI::Validator(
+      [key](std::string& in) -> std::string {
+        const double v = std::strtod(in.c_str(), nullptr);
+        return std::isnan(v) ? key + " = " + in + " is not a number; give a finite value" : std::string();
+      },
+      "", "not-nan"));
   std::string allowed;
   if (!std::isinf(lo) || !std::isinf(hi)) {
     o->check(CLI::Range(lo, hi));

@@ -188,4 +188,22 @@ TEST_CASE("shake-couple's dashpot options: kelvin-voigt by default, critical-rat
   CHECK(parse({"--dashpot-form", "kelvin-voigt"}).dashpot_form == DashpotForm::kelvin_voigt);
   CHECK_THROWS(parse({"--wave_damping_ratio", "0.5"}));  // out of range: refused, not clamped
   CHECK_THROWS(parse({"--dashpot_form", "rayleigh"}));
+  // NaN passes any range comparison: every real parameter refuses it (issue 17's hangs).
+  CHECK_THROWS(parse({"--wave_damping_ratio", "nan"}));
+  CHECK_THROWS(parse({"--wave_damping_ratio", "-NaN"}));
+}
+
+TEST_CASE("a real parameter refuses NaN even without bounds, and keeps accepting infinity there", "[unit]") {
+  auto parse = [](const std::string& v) {
+    CLI::App app;
+    ParameterSet ps(app);
+    double unbounded = 0.0;
+    ps.real("level", unbounded, "m", "an unbounded length");
+    std::vector<std::string> args = {v, "--level"};
+    app.parse(args);
+    return unbounded;
+  };
+  CHECK(parse("2.5") == 2.5);
+  CHECK(std::isinf(parse("-inf")));
+  CHECK_THROWS_AS(parse("nan"), CLI::ValidationError);
 }
