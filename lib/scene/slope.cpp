@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <utility>
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
@@ -293,7 +294,25 @@ SlopeGeometry read_slope(const std::string& path) {
     c.crest_surface = h5::read_double_attribute(grp, "carved_crest_surface");
     c.toe_surface = h5::read_double_attribute(grp, "carved_toe_surface");
   }
-  SlopeGeometry g = make_slope(p, h5::read_double_attribute(grp, "x_left"), h5::read_double_attribute(grp, "x_right"));
+  const double x_left = h5::read_double_attribute(grp, "x_left"), x_right = h5::read_double_attribute(grp, "x_right");
+  // A damaged or hand-edited /slope must not reach the geometry: an angle of 0 sends the face's toe
+  // to infinity (measure_face_angle then never ends), a NaN poisons every later measure.
+  const auto refuse = [&](const std::string& what) {
+    throw InputError(path + ": /slope " + what + " (the file is damaged or not carve-slope's; rerun carve-slope)");
+  };
+  for (const auto& [name, v] : {std::pair<const char*, double>{"crest_height", p.crest_height}, {"toe_height", p.toe_height},
+                                {"slope_angle", p.slope_angle}, {"crest_plateau", p.crest_plateau},
+                                {"mh_top_depth", p.mh_top_depth}, {"mh_bottom_depth", p.mh_bottom_depth},
+                                {"sea_level", p.sea_level}, {"carve_angle", p.carve_angle}, {"x_left", x_left},
+                                {"x_right", x_right}})
+    if (!std::isfinite(v)) refuse(std::string(name) + " is not finite");
+  // carve-slope's own range for the face (1-89 degrees), the carve angle 0 (none recorded) or in it.
+  if (!(p.slope_angle >= 1.0 && p.slope_angle <= 89.0)) refuse("slope_angle " + std::to_string(p.slope_angle) + " deg is outside 1-89");
+  if (p.carve_angle != 0.0 && !(p.carve_angle >= 1.0 && p.carve_angle <= 89.0))
+    refuse("carve_angle " + std::to_string(p.carve_angle) + " deg is outside 1-89");
+  if (!(p.crest_height > p.toe_height && p.toe_height > 0.0)) refuse("heights: the crest must stand above the toe, the toe above 0");
+  if (!(x_right > x_left)) refuse("x_right must lie right of x_left");
+  SlopeGeometry g = make_slope(p, x_left, x_right);
   g.carve = c;
   return g;
 }

@@ -177,3 +177,35 @@ TEST_CASE("a /slope from before carve_compensation reads as carved at slope_angl
   CHECK(g.toe().x - g.crest().x == Approx(0.6 / std::tan(46.0 * 3.14159265358979 / 180.0)));
   std::filesystem::remove(path);
 }
+
+TEST_CASE("a damaged /slope is refused naming the value: an angle of 0 or 1e-9, a NaN height, crest below toe", "[unit]") {
+  // An angle of 0 put the face's toe at infinity and measure_face_angle walked there for ever
+  // (issue 17); a NaN went on into every later measure.
+  const auto path = std::filesystem::temp_directory_path() / ("mhslide-bad-slope-" + std::to_string(::getpid()) + ".h5");
+  const auto message = [&](const char* key, double value) -> std::string {
+    std::filesystem::remove(path);
+    {
+      auto f = h5::create_file(path.string());
+      auto grp = h5::create_group(f, "/slope");
+      h5::write_2d(grp, "profile", std::vector<double>{0, 2.2, 1.4, 2.2, 1.98, 1.6, 3.4, 1.6}, 2);
+      for (auto [k, v] : std::vector<std::pair<const char*, double>>{{"crest_height", 2.2}, {"toe_height", 1.6},
+                                                                   {"slope_angle", 46.0}, {"crest_plateau", 1.4},
+                                                                   {"mh_top_depth", 0.1}, {"mh_bottom_depth", 0.25},
+                                                                   {"sea_level", 3.2}, {"x_left", 0.0}, {"x_right", 3.4}})
+        h5::write_attribute(grp, k, std::string(k) == key ? value : v);
+    }
+    try {
+      read_slope(path.string());
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  CHECK(message("none", 0.0).empty());
+  CHECK(message("slope_angle", 0.0).find("slope_angle") != std::string::npos);
+  CHECK(message("slope_angle", 1e-9).find("outside 1-89") != std::string::npos);
+  CHECK(message("crest_height", std::nan("")).find("crest_height is not finite") != std::string::npos);
+  CHECK(message("crest_height", 1.0).find("crest must stand above the toe") != std::string::npos);
+  CHECK(message("x_right", -1.0).find("x_right") != std::string::npos);
+  std::filesystem::remove(path);
+}
