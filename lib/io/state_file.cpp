@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -495,6 +496,22 @@ void read_particles(hid_t f, const std::string& path, ParticleStore& p) {
                                             : std::vector<int32_t>(n, 0);
   p.monitor = h5::exists(f, "/particles/monitor") ? read_column<int32_t>(f, path, "/particles/monitor", n)
                                                   : std::vector<int32_t>(n, 0);
+  // A disk no stage could have written: refused here, naming it, rather than run (a NaN position ran
+  // to exit 0, a radius of 1e-30 m asked for a 5e-34 s step and hung, issue 17). The radius bounds
+  // are far outside any scene of the study (d50 7.6 mm) and stop only corrupt values.
+  constexpr double kMinRadius = 1e-6, kMaxRadius = 100.0;  // m
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto refuse = [&](const std::string& what) {
+      throw InputError(path + ": disk id " + std::to_string(p.id[i]) + " " + what +
+                       " (the file is damaged; rerun the stage that wrote it)");
+    };
+    if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) refuse("has a non-finite position");
+    if (!std::isfinite(p.vx[i]) || !std::isfinite(p.vy[i]) || !std::isfinite(p.omega[i]) || !std::isfinite(p.angle[i]))
+      refuse("has a non-finite velocity, spin or angle");
+    if (!(p.radius[i] >= kMinRadius && p.radius[i] <= kMaxRadius))
+      refuse("has radius " + std::to_string(p.radius[i]) + " m, outside 1e-6..100 m");
+    if (!(p.density[i] > 0.0 && std::isfinite(p.density[i]))) refuse("has density " + std::to_string(p.density[i]) + " kg/m^3");
+  }
 }
 
 std::vector<Wall> read_walls(hid_t f, const std::string& path) {

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <string>
@@ -500,4 +501,29 @@ TEST_CASE("a checkpoint of another model revision is refused naming both revisio
   const std::string options = message(std::string("model ") + kModelRevision + "|[shake-couple]|--in b.h5 ", here);
   CHECK(options.find("other inputs or options") != std::string::npos);
   fs::remove(path);
+}
+
+TEST_CASE("a state with an impossible disk is refused naming it: NaN position, inf spin, radius 1e-30 m or 0, density 0", "[unit]") {
+  // Before, a NaN position ran to exit 0 and a radius of 1e-30 m asked for a 5e-34 s step (issue 17).
+  ScratchDir tmp("impossible_disk");
+  const auto message = [&](const std::function<void(ParticleStore&)>& spoil) -> std::string {
+    const std::string path = tmp.file("state.h5");
+    DemSystem sys = make_scene();
+    spoil(sys.particles);
+    write_state(path, sys, {"deposit", 0.0, 9.81, 1.0}, {});
+    DemSystem back;
+    try {
+      read_state(path, back, {});
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  CHECK(message([](ParticleStore&) {}).empty());
+  const std::string id = "disk id ";
+  CHECK_THAT(message([](ParticleStore& p) { p.x[1] = std::nan(""); }), Contains("non-finite position"));
+  CHECK_THAT(message([](ParticleStore& p) { p.omega[0] = INFINITY; }), Contains("non-finite velocity, spin or angle"));
+  CHECK_THAT(message([](ParticleStore& p) { p.radius[2] = 1e-30; }), Contains("outside 1e-6..100 m"));
+  CHECK_THAT(message([](ParticleStore& p) { p.radius[2] = 0.0; }), Contains(id));
+  CHECK_THAT(message([](ParticleStore& p) { p.density[0] = 0.0; }), Contains("density"));
 }
