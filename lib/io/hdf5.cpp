@@ -1,6 +1,8 @@
 #include "io/hdf5.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <type_traits>
 
 #include "core/error.hpp"
 
@@ -177,6 +179,19 @@ T read_number_attribute(hid_t obj, const std::string& name, hid_t mem) {
   const H5T_class_t cls = H5Tget_class(a.type);
   if (cls != H5T_INTEGER && cls != H5T_FLOAT)
     throw InputError(file_name(obj) + ": " + attribute_label(obj, name) + " is not a number");
+  if constexpr (std::is_integral_v<T>) {
+    // A float stored where a count or version is wanted: HDF5 would truncate 1.5 to 1 (and a NaN
+    // to anything); only a whole number in the type's range is taken.
+    if (cls == H5T_FLOAT) {
+      double d = 0;
+      if (H5Aread(a.attr, H5T_NATIVE_DOUBLE, &d) < 0) fail_attribute(obj, name, "read");
+      const bool fits = std::is_signed_v<T> ? (d >= -9.2e18 && d <= 9.2e18) : (d >= 0 && d <= 1.8e19);
+      if (!(std::isfinite(d) && d == std::floor(d) && fits))
+        throw InputError(file_name(obj) + ": " + attribute_label(obj, name) + " is " + std::to_string(d) +
+                         ", not a whole number");
+      return static_cast<T>(d);
+    }
+  }
   T v{};
   if (H5Aread(a.attr, mem, &v) < 0) fail_attribute(obj, name, "read");
   return v;

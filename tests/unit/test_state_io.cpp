@@ -368,6 +368,23 @@ TEST_CASE("foreign, missing and newer files are refused naming the file", "[unit
   }
   REQUIRE_THROWS_WITH(read_state(newer, sys, {}), Contains(newer) && Contains("version 2"));
 
+  // A float version (1.5) used to be truncated to 1 and accepted (issue 17); 1.0 stored as a float is 1.
+  const std::string fractional = tmp.file("fractional.h5");
+  {
+    h5::Handle f = h5::create_file(fractional);
+    h5::write_attribute(f, "format", "mhslide-state");
+    h5::write_attribute(f, "format_version", 1.5);
+    h5::write_attribute(f, "stage", "deposit");
+  }
+  REQUIRE_THROWS_WITH(read_state(fractional, sys, {}), Contains("format_version") && Contains("not a whole number"));
+  {
+    h5::Handle f = h5::open_file(fractional, true);
+    h5::write_attribute(f, "format_version", 1.0);
+    CHECK(h5::read_int_attribute(f, "format_version") == 1);
+    h5::write_attribute(f, "format_version", std::nan(""));
+    REQUIRE_THROWS_WITH(h5::read_int_attribute(f, "format_version"), Contains("not a whole number"));
+  }
+
   // The HDF5 layer names the file and the object.
   h5::Handle f = h5::open_file(foreign);
   REQUIRE_THROWS_WITH(h5::read_1d<double>(f, "/particles/nothing"),
