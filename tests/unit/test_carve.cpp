@@ -2,6 +2,9 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
 #include <unistd.h>
 
 #include "core/error.hpp"
@@ -22,6 +25,19 @@ void fill_lattice(DemSystem& sys, double w, double h, double d) {
   sys.gravity = {0, 0};
   sys.settings.threads = 1;
   sys.initialize();
+}
+
+// A /slope group as carve-slope wrote it before carve_compensation (no carve record): a 0.6 m face
+// at 46 degrees; `key`, if given, is written as `value` instead.
+void write_plain_slope(const std::filesystem::path& path, const std::string& key = "", double value = 0.0) {
+  auto f = h5::create_file(path.string());
+  auto grp = h5::create_group(f, "/slope");
+  h5::write_2d(grp, "profile", std::vector<double>{0, 2.2, 1.4, 2.2, 1.98, 1.6, 3.4, 1.6}, 2);
+  for (auto [k, v] : std::vector<std::pair<const char*, double>>{{"crest_height", 2.2}, {"toe_height", 1.6},
+                                                               {"slope_angle", 46.0}, {"crest_plateau", 1.4},
+                                                               {"mh_top_depth", 0.1}, {"mh_bottom_depth", 0.25},
+                                                               {"sea_level", 3.2}, {"x_left", 0.0}, {"x_right", 3.4}})
+    h5::write_attribute(grp, k, key == k ? value : v);
 }
 }  // namespace
 
@@ -159,16 +175,7 @@ TEST_CASE("the surface fit and the crest/toe surface heights on a carved lattice
 
 TEST_CASE("a /slope from before carve_compensation reads as carved at slope_angle, nothing recorded", "[unit]") {
   const auto path = std::filesystem::temp_directory_path() / ("mhslide-old-slope-" + std::to_string(::getpid()) + ".h5");
-  {
-    auto f = h5::create_file(path.string());
-    auto grp = h5::create_group(f, "/slope");
-    h5::write_2d(grp, "profile", std::vector<double>{0, 2.2, 1.4, 2.2, 1.98, 1.6, 3.4, 1.6}, 2);
-    for (auto [k, v] : std::vector<std::pair<const char*, double>>{{"crest_height", 2.2}, {"toe_height", 1.6},
-                                                                 {"slope_angle", 46.0}, {"crest_plateau", 1.4},
-                                                                 {"mh_top_depth", 0.1}, {"mh_bottom_depth", 0.25},
-                                                                 {"sea_level", 3.2}, {"x_left", 0.0}, {"x_right", 3.4}})
-      h5::write_attribute(grp, k, v);
-  }
+  write_plain_slope(path);
   const SlopeGeometry g = read_slope(path.string());
   CHECK_FALSE(g.carve.recorded);
   CHECK(g.carve.compensation == "off");
@@ -184,16 +191,7 @@ TEST_CASE("a damaged /slope is refused naming the value: an angle of 0 or 1e-9, 
   const auto path = std::filesystem::temp_directory_path() / ("mhslide-bad-slope-" + std::to_string(::getpid()) + ".h5");
   const auto message = [&](const char* key, double value) -> std::string {
     std::filesystem::remove(path);
-    {
-      auto f = h5::create_file(path.string());
-      auto grp = h5::create_group(f, "/slope");
-      h5::write_2d(grp, "profile", std::vector<double>{0, 2.2, 1.4, 2.2, 1.98, 1.6, 3.4, 1.6}, 2);
-      for (auto [k, v] : std::vector<std::pair<const char*, double>>{{"crest_height", 2.2}, {"toe_height", 1.6},
-                                                                   {"slope_angle", 46.0}, {"crest_plateau", 1.4},
-                                                                   {"mh_top_depth", 0.1}, {"mh_bottom_depth", 0.25},
-                                                                   {"sea_level", 3.2}, {"x_left", 0.0}, {"x_right", 3.4}})
-        h5::write_attribute(grp, k, std::string(k) == key ? value : v);
-    }
+    write_plain_slope(path, key, value);
     try {
       read_slope(path.string());
     } catch (const InputError& e) {
