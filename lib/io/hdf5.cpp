@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <type_traits>
 
 #include "core/error.hpp"
@@ -185,7 +186,8 @@ T read_number_attribute(hid_t obj, const std::string& name, hid_t mem) {
     if (cls == H5T_FLOAT) {
       double d = 0;
       if (H5Aread(a.attr, H5T_NATIVE_DOUBLE, &d) < 0) fail_attribute(obj, name, "read");
-      const bool fits = std::is_signed_v<T> ? (d >= -9.2e18 && d <= 9.2e18) : (d >= 0 && d <= 1.8e19);
+      const bool fits = d >= static_cast<double>(std::numeric_limits<T>::lowest()) &&
+                        d < static_cast<double>(std::numeric_limits<T>::max());
       if (!(std::isfinite(d) && d == std::floor(d) && fits))
         throw InputError(file_name(obj) + ": " + attribute_label(obj, name) + " is " + std::to_string(d) +
                          ", not a whole number");

@@ -26,6 +26,8 @@
 #include <limits>
 #include <vector>
 
+#include "core/line_fit.hpp"
+
 namespace mhslide::lockin {
 
 inline constexpr int kTerms = 4;  // 1, tau, cos theta, sin theta
@@ -212,17 +214,9 @@ inline double travel_time_shear_speed(const std::vector<double>& z, const std::v
   }
   if (used) *used = zs.size();
   if (zs.size() < 3) return kNaN;
-  double mz = 0, mp = 0;
-  for (std::size_t k = 0; k < zs.size(); ++k) { mz += zs[k]; mp += ps[k]; }
-  mz /= static_cast<double>(zs.size());
-  mp /= static_cast<double>(zs.size());
-  double szz = 0, szp = 0;
-  for (std::size_t k = 0; k < zs.size(); ++k) {
-    szz += (zs[k] - mz) * (zs[k] - mz);
-    szp += (zs[k] - mz) * (ps[k] - mp);
-  }
-  if (szz <= 0 || szp == 0) return kNaN;
-  return kTwoPi * frequency / (szp / szz);
+  const double slope = least_squares_slope(zs, ps);  // rad per m
+  if (!std::isfinite(slope) || slope == 0) return kNaN;
+  return kTwoPi * frequency / slope;
 }
 
 // The q-th percentile (0..100) of the finite values, linear between the order statistics (numpy's

@@ -7,6 +7,7 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/line_fit.hpp"
 #include "io/hdf5.hpp"
 #include "scene/bonding.hpp"
 
@@ -109,13 +110,9 @@ std::vector<Vec2> column_tops(const ParticleStore& p, double x0, double x1, doub
 
 // Least-squares slope dy/dx of the points.
 double fitted_slope(const std::vector<Vec2>& pts) {
-  double mx = 0, my = 0;
-  for (auto q : pts) { mx += q.x; my += q.y; }
-  mx /= pts.size();
-  my /= pts.size();
-  double sxy = 0, sxx = 0;
-  for (auto q : pts) { sxy += (q.x - mx) * (q.y - my); sxx += (q.x - mx) * (q.x - mx); }
-  return sxy / sxx;
+  std::vector<double> xs, ys;
+  for (auto q : pts) { xs.push_back(q.x); ys.push_back(q.y); }
+  return least_squares_slope(xs, ys);
 }
 
 // numpy.percentile's default (linear between the order statistics).
@@ -167,12 +164,7 @@ double measure_face_angle(const ParticleStore& p, const SlopeGeometry& g) {
     if (top > toe.y + 0.2 * h && top < toe.y + 0.8 * h) { xs.push_back(x + 0.5 * d50); ys.push_back(top); }
   }
   if (xs.size() < 3) return 0.0;
-  double mx = 0, my = 0;
-  for (std::size_t k = 0; k < xs.size(); ++k) { mx += xs[k]; my += ys[k]; }
-  mx /= xs.size(); my /= ys.size();
-  double sxy = 0, sxx = 0;
-  for (std::size_t k = 0; k < xs.size(); ++k) { sxy += (xs[k] - mx) * (ys[k] - my); sxx += (xs[k] - mx) * (xs[k] - mx); }
-  return std::atan(std::fabs(sxy / sxx)) * 180.0 / kPi;
+  return std::atan(std::fabs(least_squares_slope(xs, ys))) * 180.0 / kPi;
 }
 
 CarveReport carve_slope(DemSystem& sys, const SlopeGeometry& g) {
