@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -160,6 +161,16 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
       return 2;
     }
     check_output_path(ctx.out_path);
+    // --out naming the input (the same file by another spelling, or a link to it) would replace
+    // the input the stage is still reading from: refused before anything runs.
+    if (!ctx.in_path.empty() && !ctx.out_path.empty()) {
+      std::error_code e1, e2;
+      const auto in = std::filesystem::weakly_canonical(ctx.in_path, e1);
+      const auto out = std::filesystem::weakly_canonical(ctx.out_path, e2);
+      if (!e1 && !e2 && in == out)
+        throw InputError("--out " + ctx.out_path + " is the input file " + ctx.in_path +
+                         "; give another output path (the input is left as it is)");
+    }
     body(ctx);
     return 0;
   } catch (const InputError& e) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <utility>
 #include <vector>
 #include <unordered_map>
 
@@ -197,5 +198,28 @@ TEST_CASE("carve-slope refuses a wrong-stage or truncated input with exit 2 and 
   CHECK(run(bin("carve-slope") + " --in " + bad + " --out " + out, log) == 2);
   CHECK(run(bin("consolidate") + " --in " + (dir / "deposit.h5").string() + " --out " + out, log) == 2);
   CHECK_FALSE(std::filesystem::exists(out));
+  std::filesystem::remove_all(tmp);
+}
+
+TEST_CASE("every stage refuses an --out that names its own input, by any spelling, and leaves the input as it was",
+          "[stage]") {
+  const auto dir = tiny_slope_dir();
+  auto tmp = scratch("out-is-in");
+  const std::string log = (tmp / "log.txt").string();
+  const auto bytes = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  for (const auto& [tool, input] : {std::pair<const char*, const char*>{"carve-slope", "deposit.h5"},
+                                    {"consolidate", "carve.h5"}, {"shake-couple", "consolidate.h5"}}) {
+    INFO(tool);
+    const auto same = tmp / input;
+    std::filesystem::copy_file(dir / input, same, std::filesystem::copy_options::overwrite_existing);
+    const std::string before = bytes(same);
+    const std::string other_spelling = (tmp / "." / input).string();
+    CHECK(run(bin(tool) + " --in " + same.string() + " --out " + other_spelling + " --threads 1", log) == 2);
+    CHECK(bytes(log).find("is the input file") != std::string::npos);
+    CHECK(bytes(same) == before);
+  }
   std::filesystem::remove_all(tmp);
 }
