@@ -234,7 +234,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  energy ledger: largest |residual| %.3g %% of the largest term\n", 100 * rep.energy_residual_max_relative);
     if (have_slope)
       std::fprintf(stderr, "  face angle %.1f deg before, %.1f deg after; MH bonds intact %.1f %%; %llu disks removed\n", face_before,
-                   face_after, 100 * (rep.history.find("mh_bonds_intact_fraction") ? rep.history.find("mh_bonds_intact_fraction")->back() : 1.0),
+                   face_after, 100 * (rep.history.find("mh_bonds_intact_fraction") && !rep.history.find("mh_bonds_intact_fraction")->empty()
+                          ? rep.history.find("mh_bonds_intact_fraction")->back() : 1.0),
                    (unsigned long long)sys.removed_particles);
     const double overlap = sys.max_overlap_ratio();
     if (overlap > 0.1) {

@@ -283,7 +283,10 @@ Input read_input(const std::string& path) {
       gr.dx = h5::read_double_attribute(g, "spacing_x");
       gr.dy = h5::read_double_attribute(g, "spacing_y");
       const int64_t nx = h5::read_int_attribute(g, "nx"), ny = h5::read_int_attribute(g, "ny");
-      gr.present = nx > 0 && ny > 0 && gr.dx > 0 && gr.dy > 0;
+      // At most 2^24 cells a side: nx ny then cannot wrap, and no grid of a real case comes near it.
+      constexpr int64_t kMaxSide = int64_t{1} << 24;
+      gr.present = nx > 0 && ny > 0 && nx <= kMaxSide && ny <= kMaxSide && std::isfinite(gr.x0) && std::isfinite(gr.y0) &&
+                   gr.dx > 0 && gr.dy > 0 && std::isfinite(gr.dx) && std::isfinite(gr.dy);
       gr.nx = static_cast<std::size_t>(std::max<int64_t>(nx, 0));
       gr.ny = static_cast<std::size_t>(std::max<int64_t>(ny, 0));
     }
@@ -453,7 +456,10 @@ void read_fluid(hid_t f, const std::string& fp, const Grid& grid, Snapshot& snap
   if (h5::exists(f, fp + "porosity")) {
     snap.porosity = read_flat(f, fp + "porosity", dims);
     if (snap.porosity.size() == cells) snap.fluid_sets.push_back("porosity");
-    else snap.porosity.clear();
+    else {
+      notes.push_back(fp + "porosity does not match the /fluid grid: porosity not drawn");
+      snap.porosity.clear();
+    }
   }
   if (h5::exists(f, fp + "velocity")) {
     snap.velocity = read_flat(f, fp + "velocity", dims);

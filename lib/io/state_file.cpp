@@ -472,6 +472,53 @@ std::vector<ProvenanceEntry> read_provenance(hid_t f) {
   return out;
 }
 
+// Two disks overlapping by more than half the smaller radius: no stage leaves that (a stage warns
+// from 0.1 on; the paper's worst shaken state reached 0.29), a damaged or hand-edited file does, and
+// the contact law would fling the pair apart at tens of m/s (issue 17: 140 m/s, exit 0). Found with
+// a sorted cell list of side 2 r_max (O(n log n)).
+constexpr double kMaxStoredOverlap = 0.5;  // of the smaller radius
+void refuse_deep_overlaps(const ParticleStore& p, const std::string& path) {
+  const std::size_t n = p.size();
+  if (n < 2) return;
+  double r_max = 0, x_min = p.x[0], y_min = p.y[0];
+  for (std::size_t i = 0; i < n; ++i) {
+    r_max = std::max(r_max, p.radius[i]);
+    x_min = std::min(x_min, p.x[i]);
+    y_min = std::min(y_min, p.y[i]);
+  }
+  const double h = 2 * r_max;
+  const auto cell_of = [&](std::size_t i) {
+    return std::pair<int64_t, int64_t>{static_cast<int64_t>(std::floor((p.x[i] - x_min) / h)),
+                                       static_cast<int64_t>(std::floor((p.y[i] - y_min) / h))};
+  };
+  std::vector<std::pair<std::pair<int64_t, int64_t>, uint32_t>> keyed(n);
+  for (std::size_t i = 0; i < n; ++i) keyed[i] = {cell_of(i), static_cast<uint32_t>(i)};
+  std::sort(keyed.begin(), keyed.end());
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto [cx, cy] = cell_of(i);
+    for (int64_t ox = -1; ox <= 1; ++ox)
+      for (int64_t oy = -1; oy <= 1; ++oy) {
+        const std::pair<int64_t, int64_t> key{cx + ox, cy + oy};
+        auto it = std::lower_bound(keyed.begin(), keyed.end(), std::make_pair(key, uint32_t{0}));
+        for (; it != keyed.end() && it->first == key; ++it) {
+          const std::size_t j = it->second;
+          if (j <= i) continue;
+          const double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i], rs = p.radius[i] + p.radius[j];
+          const double d2 = dx * dx + dy * dy;
+          if (d2 >= rs * rs) continue;
+          const double overlap = rs - std::sqrt(d2), r_small = std::min(p.radius[i], p.radius[j]);
+          if (overlap > kMaxStoredOverlap * r_small) {
+            char what[160];
+            std::snprintf(what, sizeof what, " overlap by %.3g of the smaller radius (more than %.2g)", overlap / r_small,
+                          kMaxStoredOverlap);
+            throw InputError(path + ": disks id " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) + what +
+                             " (the file is damaged or hand-made; rerun the stage that wrote it)");
+          }
+        }
+      }
+  }
+}
+
 void read_particles(hid_t f, const std::string& path, ParticleStore& p) {
   for (const char* name : {"id", "position", "velocity", "angle", "omega", "radius", "density"})
     require_dataset(f, path, std::string("/particles/") + name);
@@ -512,6 +559,7 @@ void read_particles(hid_t f, const std::string& path, ParticleStore& p) {
       refuse("has radius " + std::to_string(p.radius[i]) + " m, outside 1e-6..100 m");
     if (!(p.density[i] > 0.0 && std::isfinite(p.density[i]))) refuse("has density " + std::to_string(p.density[i]) + " kg/m^3");
   }
+  refuse_deep_overlaps(p, path);
 }
 
 std::vector<Wall> read_walls(hid_t f, const std::string& path) {
@@ -544,6 +592,11 @@ std::vector<Wall> read_walls(hid_t f, const std::string& path) {
                                                 ? read_column<uint8_t>(f, path, "/walls/frictionless", w)
                                                 : std::vector<uint8_t>(w, 0);
   for (std::size_t k = 0; k < w; ++k) {
+    // A wall end at infinity makes its length (and the neighbour grid over it) infinite.
+    for (double v : {a(k, 0), a(k, 1), b(k, 0), b(k, 1), velocity(k, 0), velocity(k, 1)})
+      if (!std::isfinite(v))
+        throw InputError(path + ": wall " + std::to_string(k) + " has a non-finite end or velocity in /walls (the file is "
+                         "damaged; rerun the stage that wrote it)");
     Wall wall;
     wall.name = names[k].empty() ? "wall" + std::to_string(k) : names[k];
     wall.a = {a(k, 0), a(k, 1)};
@@ -633,12 +686,11 @@ std::vector<BondBreak> read_breaks(hid_t f, const std::string& path) {
   if (!h5::exists(f, "/bonds/breaks/time")) return out;
   const auto t = h5::read_1d<double>(f, "/bonds/breaks/time");
   const std::size_t m = t.size();
-  const auto pos = h5::read_2d<double>(f, "/bonds/breaks/position");
+  const auto pos = read_rows<double>(f, path, "/bonds/breaks/position", m, 2);
   const auto mode = read_column<int32_t>(f, path, "/bonds/breaks/mode", m);
   const auto kind = read_column<int32_t>(f, path, "/bonds/breaks/kind", m);
   const auto i = read_column<uint64_t>(f, path, "/bonds/breaks/i", m);
   const auto j = read_column<uint64_t>(f, path, "/bonds/breaks/j", m);
-  if (pos.rows != m) throw InputError(path + ": /bonds/breaks/position has " + std::to_string(pos.rows) + " rows, not " + std::to_string(m));
   for (std::size_t k = 0; k < m; ++k) out.push_back({t[k], pos(k, 0), pos(k, 1), mode[k], kind[k], i[k], j[k]});
   return out;
 }
@@ -805,6 +857,17 @@ StateFile read_state(const std::string& path, DemSystem& sys, const std::vector<
   out.header.time = required_double(f, path, "time", "model-scale s");
   out.header.gravity = required_double(f, path, "gravity", "m/s^2");
   out.header.scale_N = required_double(f, path, "scale_N", "centrifuge factor");
+  // The root numbers every stage computes with: a NaN gravity would only show up as an "unstable"
+  // run (exit 1) thousands of steps later, a scale_N of 0 as infinite prototype times.
+  const auto bad_root = [&](const char* name, double v, const char* need) {
+    throw InputError(path + ": root attribute " + name + " = " + std::to_string(v) + ", but it must be " + need +
+                     " (the file is damaged; rerun the stage that wrote it)");
+  };
+  if (!(std::isfinite(out.header.time) && out.header.time >= 0)) bad_root("time", out.header.time, "finite and >= 0 s");
+  if (!(std::isfinite(out.header.gravity) && out.header.gravity >= 0 && out.header.gravity <= 1e6))
+    bad_root("gravity", out.header.gravity, "in 0..1e6 m/s^2");
+  if (!(std::isfinite(out.header.scale_N) && out.header.scale_N >= 1 && out.header.scale_N <= 1e6))
+    bad_root("scale_N", out.header.scale_N, "in 1..1e6");
 
   // Read everything into a fresh system first, so a failure leaves sys as it was.
   DemSystem in;

@@ -404,6 +404,12 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       rep.history.column(name);
     }
     L.steps_total = static_cast<uint64_t>(std::llround(p.duration / N / dt));
+    if (L.steps_total == 0) {
+      char line[220];
+      std::snprintf(line, sizeof line, "duration %.3g s (prototype) is shorter than one DEM step (%.3g s prototype): give a longer "
+                    "duration", p.duration, dt * N);
+      throw InputError(line);
+    }
     L.coupling_interval = fluid ? choose_coupling_interval(p, dt) : 0;
     L.next_history_time = sys.time;
     L.face_angle_before = p.face_angle_before;
@@ -680,8 +686,12 @@ FrameRecord read_frame(hid_t file, const std::string& name) {
   FrameRecord f;
   auto g = h5::open_group(file, name);
   f.time = h5::read_double_attribute(g, "time");
+  const auto damaged = [&](const std::string& what) {
+    throw InputError(h5::file_name(file) + ": " + name + "/" + what + " (the file is damaged; rerun the stage that wrote it)");
+  };
   const auto pos = h5::read_2d<double>(g, "particles/position");
   const auto vel = h5::read_2d<double>(g, "particles/velocity");
+  if (pos.cols != 2 || vel.cols != 2 || vel.rows != pos.rows) damaged("particles/position and velocity are not (n, 2) alike");
   for (std::size_t i = 0; i < pos.rows; ++i) {
     f.x.push_back(pos.data[2 * i]); f.y.push_back(pos.data[2 * i + 1]);
     f.vx.push_back(vel.data[2 * i]); f.vy.push_back(vel.data[2 * i + 1]);
@@ -694,6 +704,14 @@ FrameRecord read_frame(hid_t file, const std::string& name) {
   f.bond_i = h5::read_1d<int32_t>(g, "bonds/i");
   f.bond_j = h5::read_1d<int32_t>(g, "bonds/j");
   f.bond_kind = h5::read_1d<int32_t>(g, "bonds/kind");
+  const std::size_t n = pos.rows;
+  if (f.radius.size() != n || f.omega.size() != n || f.zone.size() != n || f.id.size() != n ||
+      (!f.magnus_ratio.empty() && f.magnus_ratio.size() != n))
+    damaged("particles: the columns differ in length");
+  if (f.bond_j.size() != f.bond_i.size() || f.bond_kind.size() != f.bond_i.size()) damaged("bonds: i, j and kind differ in length");
+  for (std::size_t k = 0; k < f.bond_i.size(); ++k)
+    if (f.bond_i[k] < 0 || f.bond_j[k] < 0 || static_cast<std::size_t>(f.bond_i[k]) >= n || static_cast<std::size_t>(f.bond_j[k]) >= n)
+      damaged("bonds: an index lies outside the frame's disks");
   if (h5::exists(g, "fluid/excess_pressure")) {
     f.excess_pressure = h5::read_2d<double>(g, "fluid/excess_pressure").data;
     f.porosity = h5::read_2d<double>(g, "fluid/porosity").data;
@@ -701,8 +719,16 @@ FrameRecord read_frame(hid_t file, const std::string& name) {
       f.excess_pressure_lowpass = h5::read_2d<double>(g, "fluid/excess_pressure_lowpass").data;
       f.excess_pressure_amplitude = h5::read_2d<double>(g, "fluid/excess_pressure_amplitude").data;
     }
+    const std::size_t cells = f.porosity.size();
+    if (f.excess_pressure.size() != cells || (!f.excess_pressure_lowpass.empty() && f.excess_pressure_lowpass.size() != cells) ||
+        (!f.excess_pressure_amplitude.empty() && f.excess_pressure_amplitude.size() != cells))
+      damaged("fluid: the cell fields differ in size");
+    const auto vshape = h5::shape(g, "fluid/velocity");
+    hsize_t count = 1;
+    for (auto d : vshape) count *= d;
+    if (vshape.empty() || vshape.back() != 2 || count != 2 * cells) damaged("fluid/velocity is not two numbers per cell");
     h5::Handle ds(H5Dopen2(g, "fluid/velocity", H5P_DEFAULT), H5Dclose);
-    f.velocity.resize(2 * f.porosity.size());
+    f.velocity.resize(2 * cells);
     H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.velocity.data());
   }
   return f;
@@ -795,12 +821,32 @@ bool read_fluid_state(const std::string& path, Fluid& fluid) {
     log_warning(path + ": /fluid has another grid than the case's; the fluid starts from hydrostatic rest");
     return false;
   }
+  // The other fields on the same grid, finite, with a density above 0 and a porosity in (0, 1]:
+  // anything else is a damaged file, not another grid.
+  const auto field = [&](const char* name, std::size_t rows, std::size_t cols) {
+    const std::string ds = std::string("/fluid/") + name;
+    if (!h5::exists(f, ds)) throw InputError(path + ": " + ds + " is missing (the file is damaged; rerun the stage that wrote it)");
+    auto m = h5::read_2d<double>(f, ds);
+    if (m.rows != rows || m.cols != cols)
+      throw InputError(path + ": " + ds + " has shape (" + std::to_string(m.rows) + ", " + std::to_string(m.cols) +
+                       "), not (" + std::to_string(rows) + ", " + std::to_string(cols) + ") (the file is damaged)");
+    for (double x : m.data)
+      if (!std::isfinite(x)) throw InputError(path + ": " + ds + " holds a non-finite value (the file is damaged)");
+    return m.data;
+  };
+  const auto ny = static_cast<std::size_t>(s.ny), nx = static_cast<std::size_t>(s.nx);
+  for (double x : p.data)
+    if (!std::isfinite(x)) throw InputError(path + ": /fluid/excess_pressure holds a non-finite value (the file is damaged)");
   s.p = p.data;
-  s.eps = h5::read_2d<double>(f, "/fluid/porosity").data;
+  s.eps = field("porosity", ny, nx);
+  s.rho = field("density", ny, nx);
+  s.u = field("face_velocity_x", ny, nx + 1);
+  s.v = field("face_velocity_y", ny + 1, nx);
+  for (double e : s.eps)
+    if (!(e > 0.0 && e <= 1.0)) throw InputError(path + ": /fluid/porosity holds " + std::to_string(e) + ", outside (0, 1] (the file is damaged)");
+  for (double r : s.rho)
+    if (!(r > 0.0)) throw InputError(path + ": /fluid/density holds " + std::to_string(r) + " kg/m^3 (the file is damaged)");
   s.eps_old = s.eps;
-  s.rho = h5::read_2d<double>(f, "/fluid/density").data;
-  s.u = h5::read_2d<double>(f, "/fluid/face_velocity_x").data;
-  s.v = h5::read_2d<double>(f, "/fluid/face_velocity_y").data;
   if (h5::has_attribute(h5::open_group(f, "/fluid"), "porosity_floor_hits"))
     s.porosity_floor_hits = h5::read_uint_attribute(h5::open_group(f, "/fluid"), "porosity_floor_hits");
   return true;
@@ -980,6 +1026,21 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
   rep.energy_residual_max_relative = h5::read_double_attribute(g, "energy_residual_max_relative");
   L.monitor_ids = h5::read_1d<uint64_t>(g, "monitor_ids");
   L.monitor_origin = h5::read_1d<double>(g, "monitor_origin");
+  // A checkpoint's own numbers must be those a run can reach: the loop trusts them (a history time
+  // far in the past would add rows for ever, a short array is read past its end).
+  const auto damaged = [&](const std::string& what) {
+    throw InputError(path + ": /checkpoint " + what + " (the checkpoint is damaged); delete it to start over");
+  };
+  if (L.steps_total == 0 || L.steps_done > L.steps_total)
+    damaged("steps_done " + std::to_string(L.steps_done) + " of steps_total " + std::to_string(L.steps_total));
+  if (!std::isfinite(L.next_history_time) || L.next_history_time < sys.time - sys.dt())
+    damaged("next_history_time " + std::to_string(L.next_history_time) + " s lies before the checkpoint's time " +
+            std::to_string(sys.time) + " s");
+  if (L.monitor_origin.size() != 2 * L.monitor_ids.size())
+    damaged("monitor_origin holds " + std::to_string(L.monitor_origin.size()) + " numbers for " +
+            std::to_string(L.monitor_ids.size()) + " monitored disks");
+  if (L.coupling_interval < 0 || (fluid && L.coupling_interval < 1))
+    damaged("coupling_interval " + std::to_string(L.coupling_interval));
   read_monitoring(g, rep.monitoring, path);
   const auto e = h5::read_1d<double>(g, "energy_ledger");
   if (e.size() != 9) throw InputError(path + ": /checkpoint/energy_ledger has the wrong length; delete the checkpoint");
@@ -998,7 +1059,10 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
     if (h5::exists(g, "external/magnus_ratio")) x.magnus_ratio = h5::read_1d<double>(g, "external/magnus_ratio");
     if (h5::exists(g, "external/inertia_factor")) x.inertia_factor = h5::read_1d<double>(g, "external/inertia_factor");
     else x.inertia_factor.assign(x.fx.size(), 1.0);
-    if (x.fx.size() != sys.particles.size())
+    const std::size_t n = sys.particles.size();
+    for (const auto* v : {&x.fx, &x.fy, &x.drag_rate, &x.ux, &x.uy, &x.inertia_factor})
+      if (v->size() != n) throw InputError(path + ": /checkpoint/external does not match the particles; delete the checkpoint");
+    if (!x.magnus_ratio.empty() && x.magnus_ratio.size() != n)
       throw InputError(path + ": /checkpoint/external does not match the particles; delete the checkpoint");
   }
   if (fluid) {
@@ -1007,7 +1071,11 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
       if (!h5::exists(g, "fluid/" + name))
         throw InputError(path + ": the checkpoint has no fluid field " + name + "; delete it to start over");
       auto data = h5::read_1d<double>(g, "fluid/" + name);
-      if (data.size() != v->size() && !v->empty())
+      // Cells nx ny, x-faces (nx + 1) ny, y-faces nx (ny + 1): the grid of this case.
+      const std::size_t cells = static_cast<std::size_t>(st.nx * st.ny);
+      const std::size_t expected = name == "u" ? cells + static_cast<std::size_t>(st.ny)
+                                   : name == "v" ? cells + static_cast<std::size_t>(st.nx) : cells;
+      if (data.size() != expected)
         throw InputError(path + ": the checkpoint's fluid grid differs from this case's; delete it to start over");
       *v = std::move(data);
     }

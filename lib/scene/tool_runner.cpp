@@ -136,6 +136,9 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
                                                                std::string(argv[k]) == "--no-" + name;
         }
         if (on_command_line) continue;
+        if (e.is_bool && opt->get_expected_min() > 0)
+          throw InputError(config + ":" + std::to_string(e.line) + ": " + e.key + " = " + e.value + ", but " + e.key +
+                           " takes a value, not true or false (see " + me + " --help for its unit)");
         if (e.is_bool) {
           // "--no-" + the hyphenated key, as ParameterSet::flag declares it (the option's last long
           // name is that negation itself, so it cannot be prefixed again).

@@ -5,7 +5,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
+
+#include <hdf5.h>
 
 #include "io/hdf5.hpp"
 #include "stage_helpers.hpp"
@@ -139,5 +142,81 @@ TEST_CASE("shake-couple reads a false flag from the case file (energy_ledger = f
   CHECK(h5::exists(f, "/history/energy_kinetic"));
   CHECK_FALSE(h5::exists(f, "/history/energy_dashpot"));
   CHECK_FALSE(h5::exists(f, "/history/energy_residual"));
+  fs::remove_all(work);
+}
+
+TEST_CASE("shake-couple refuses a checkpoint whose own numbers are impossible, a zero duration and duration = true, with exit 2", "[stage]") {
+  // Each of these crashed, hung or ran at once before (issue 17): an empty external/ux or a short
+  // drag_rate (read past the end), an empty monitor_origin, next_history_time = -1e9 (rows added
+  // for ever), steps_done above steps_total (--out written at once), --duration 0 (SIGSEGV on the
+  // empty history), and duration = true in a case file ("Value --config not in range").
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("shake-damaged-checkpoint");
+  const std::string in = (dir / "consolidate.h5").string(), out = (work / "s.h5").string();
+  const std::string ckpt = (work / "s.checkpoint.h5").string(), kept = (work / "kept.h5").string();
+  REQUIRE(run(shake_options(in, out) + " --checkpoint_every_steps 500 --stop_after_checkpoint", (work / "log.0").string()) == 0);
+  REQUIRE(fs::exists(ckpt));
+  fs::copy_file(ckpt, kept);
+  const auto spoil = [&](const std::string& what, const std::function<void(hid_t)>& edit) {
+    fs::copy_file(kept, ckpt, fs::copy_options::overwrite_existing);
+    {
+      h5::Handle f(H5Fopen(ckpt.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+      h5::Handle g = h5::open_group(f, "/checkpoint");
+      edit(g);
+    }
+    const std::string log = (work / ("log." + what)).string();
+    CHECK(run(shake_options(in, out) + " --checkpoint_every_steps 500 --resume", log) == 2);
+    const std::string text = slurp(log);
+    INFO(what << ": " << text);
+    CHECK(text.find("checkpoint") != std::string::npos);
+    CHECK_FALSE(fs::exists(out));
+  };
+  const auto replace = [](hid_t g, const char* name, std::size_t keep) {
+    auto v = h5::read_1d<double>(g, name);
+    v.resize(std::min(keep, v.size()));
+    H5Ldelete(g, name, H5P_DEFAULT);
+    h5::write_1d(g, name, v);
+  };
+  const auto set_attr = [](hid_t g, const char* name, auto value) {
+    H5Adelete(g, name);
+    h5::write_attribute(g, name, value);
+  };
+  spoil("ux", [&](hid_t g) { replace(g, "external/ux", 0); });
+  spoil("drag", [&](hid_t g) { replace(g, "external/drag_rate", 3); });
+  spoil("origin", [&](hid_t g) { replace(g, "monitor_origin", 0); });
+  spoil("history-time", [&](hid_t g) { set_attr(g, "next_history_time", -1e9); });
+  spoil("steps", [&](hid_t g) {
+    const uint64_t total = h5::read_uint_attribute(g, "steps_total");
+    set_attr(g, "steps_done", total + 5);
+  });
+  spoil("fluid-u", [&](hid_t g) { replace(g, "fluid/u", 7); });
+  // The untouched checkpoint still resumes.
+  fs::copy_file(kept, ckpt, fs::copy_options::overwrite_existing);
+  CHECK(run(shake_options(in, out) + " --checkpoint_every_steps 500 --resume", (work / "log.ok").string()) == 0);
+  // A shaken state continues its fluid from /fluid; with half the porosity rows it is refused (it
+  // was read past its end before).
+  const std::string half = (work / "half.h5").string();
+  fs::copy_file(out, half);
+  fs::remove(out);
+  {
+    h5::Handle f(H5Fopen(half.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    auto eps = h5::read_2d<double>(f, "/fluid/porosity");
+    eps.data.resize(eps.data.size() / 2);
+    H5Ldelete(f, "/fluid/porosity", H5P_DEFAULT);
+    h5::write_2d(f, "/fluid/porosity", eps.data, eps.cols);
+  }
+  CHECK(run(shake_options(half, out), (work / "log.half").string()) == 2);
+  CHECK(slurp((work / "log.half").string()).find("/fluid/porosity has shape (5, 20), not (10, 20)") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+  // A zero duration and a boolean for a number: one line naming the cause.
+  std::string zero = shake_options(in, out);
+  zero.replace(zero.find("--duration 2"), 12, "--duration 0");
+  CHECK(run(zero, (work / "log.d0").string()) == 2);
+  CHECK(slurp((work / "log.d0").string()).find("shorter than one DEM step") != std::string::npos);
+  const std::string cfg = (work / "bool.toml").string();
+  std::ofstream(cfg) << "[shake-couple]\nfluid_nx = 20\nduration = true\n";
+  CHECK(run(bin("shake-couple") + " --config " + cfg + " --in " + in + " --out " + out, (work / "log.bool").string()) == 2);
+  CHECK(slurp((work / "log.bool").string()).find("duration = true, but duration takes a value") != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
   fs::remove_all(work);
 }

@@ -101,6 +101,21 @@ DemSystem make_scene() {
   return sys;
 }
 
+// What read_state says of sys written with header h (and the file edited afterwards, if asked):
+// the InputError's message, or "" when the file is read.
+std::string read_refusal(const std::string& path, const DemSystem& sys, const StateHeader& h,
+                         const std::function<void(const std::string&)>& edit = {}) {
+  write_state(path, sys, h, {});
+  if (edit) edit(path);
+  DemSystem back;
+  try {
+    read_state(path, back, {});
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 void require_same_particles(const ParticleStore& a, const ParticleStore& b) {
   REQUIRE(a.id == b.id);
   REQUIRE(bits(a.x) == bits(b.x));
@@ -523,18 +538,10 @@ TEST_CASE("a checkpoint of another model revision is refused naming both revisio
 TEST_CASE("a state with an impossible disk is refused naming it: NaN position, inf spin, radius 1e-30 m or 0, density 0", "[unit]") {
   // Before, a NaN position ran to exit 0 and a radius of 1e-30 m asked for a 5e-34 s step (issue 17).
   ScratchDir tmp("impossible_disk");
-  const auto message = [&](const std::function<void(ParticleStore&)>& spoil) -> std::string {
-    const std::string path = tmp.file("state.h5");
+  const auto message = [&](const std::function<void(ParticleStore&)>& spoil) {
     DemSystem sys = make_scene();
     spoil(sys.particles);
-    write_state(path, sys, {"deposit", 0.0, 9.81, 1.0}, {});
-    DemSystem back;
-    try {
-      read_state(path, back, {});
-    } catch (const InputError& e) {
-      return e.what();
-    }
-    return "";
+    return read_refusal(tmp.file("state.h5"), sys, {"deposit", 0.0, 9.81, 1.0});
   };
   CHECK(message([](ParticleStore&) {}).empty());
   const std::string id = "disk id ";
@@ -543,4 +550,54 @@ TEST_CASE("a state with an impossible disk is refused naming it: NaN position, i
   CHECK_THAT(message([](ParticleStore& p) { p.radius[2] = 1e-30; }), Contains("outside 1e-6..100 m"));
   CHECK_THAT(message([](ParticleStore& p) { p.radius[2] = 0.0; }), Contains(id));
   CHECK_THAT(message([](ParticleStore& p) { p.density[0] = 0.0; }), Contains("density"));
+}
+
+TEST_CASE("a state whose disks overlap by more than half the smaller radius is refused naming both; 0.4 is read", "[unit]") {
+  // Before, two disks overlapping by 90 % of a radius ran: shake-couple flung them apart at 140 m/s
+  // and exited 0 (issue 17). No stage writes more than about 0.3 (the paper's worst shaken state).
+  ScratchDir tmp("deep_overlap");
+  const auto message = [&](double overlap_of_radius) {
+    DemSystem sys = make_scene();
+    auto& p = sys.particles;
+    // Disk 1 moved onto disk 0 along x until they overlap by the given share of the smaller radius.
+    const double r_small = std::min(p.radius[0], p.radius[1]);
+    p.x[1] = p.x[0] + p.radius[0] + p.radius[1] - overlap_of_radius * r_small;
+    p.y[1] = p.y[0];
+    return read_refusal(tmp.file("state.h5"), sys, {"deposit", 0.0, 9.81, 1.0});
+  };
+  CHECK(message(0.4).empty());
+  const std::string deep = message(0.6);
+  CHECK_THAT(deep, Contains("disks id 7 and 14 overlap by 0.6"));
+  CHECK_THAT(message(1.9), Contains("overlap by 1.9"));
+}
+
+TEST_CASE("a state with a NaN gravity, a zero scale_N, a wall at infinity or break positions of shape (M, 0) is refused", "[unit]") {
+  // Before: a NaN gravity or a wall end at inf ran until the disks went NaN and exited 1
+  // ("unstable"), a scale_N of 0 was carried on, and breaks of shape (M, 0) crashed read_breaks.
+  ScratchDir tmp("damaged_root");
+  const auto message = [&](StateHeader h, const std::function<void(DemSystem&)>& spoil,
+                           const std::function<void(const std::string&)>& edit = {}) {
+    DemSystem sys = make_scene();
+    spoil(sys);
+    return read_refusal(tmp.file("state.h5"), sys, h, edit);
+  };
+  const StateHeader good{"deposit", 0.0, 9.81, 1.0};
+  const auto nothing = [](DemSystem&) {};
+  const auto with_breaks = [](DemSystem& s) { s.breaks.push_back({0.001, 0.01, 0.02, 1, 1, 7, 14}); };
+  CHECK(message(good, nothing).empty());
+  CHECK(message(good, with_breaks).empty());
+  CHECK_THAT(message({"deposit", 0.0, std::nan(""), 1.0}, nothing), Contains("gravity = nan"));
+  CHECK_THAT(message({"deposit", 0.0, 9.81, 0.0}, nothing), Contains("scale_N"));
+  CHECK_THAT(message({"deposit", -1.0, 9.81, 1.0}, nothing), Contains("root attribute time"));
+  CHECK_THAT(message(good, [](DemSystem& s) { s.walls[0].b.x = INFINITY; }), Contains("non-finite end"));
+  // /bonds/breaks/position rewritten as (1, 0): an error naming the dataset and the shape needed.
+  const std::string shape = message(good, with_breaks, [](const std::string& path) {
+    h5::Handle f(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    H5Ldelete(f, "/bonds/breaks/position", H5P_DEFAULT);
+    const hsize_t dims[2] = {1, 0};
+    h5::Handle space(H5Screate_simple(2, dims, nullptr), H5Sclose);
+    h5::Handle ds(H5Dcreate2(f, "/bonds/breaks/position", H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                  H5Dclose);
+  });
+  CHECK_THAT(shape, Contains("/bonds/breaks/position has shape (1, 0) but (1, 2) is needed"));
 }
