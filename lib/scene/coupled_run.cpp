@@ -386,6 +386,10 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
   if (motion.enabled()) log_info("shake-couple: " + motion.describe());
   sys.buoyancy.enabled = !fluid && p.static_buoyancy;
   sys.buoyancy.sea_level = p.sea_level;
+  // The sea water of the case, fluid or not (with the fluid off these were the struct's defaults,
+  // whatever --fluid_density and --bulk_modulus said: issue 16).
+  sys.buoyancy.surface_density = p.fluid_params.properties.density;
+  sys.buoyancy.bulk_modulus = p.fluid_params.bulk_modulus;
   sys.settings.local_damping = 0.0;
   // The ledger is best switched on before sys.initialize() (the first kick then knows the dashpot
   // part of its forces); switched on here, the first half step misses that part.

@@ -220,3 +220,43 @@ TEST_CASE("shake-couple refuses a checkpoint whose own numbers are impossible, a
   CHECK_FALSE(fs::exists(out));
   fs::remove_all(work);
 }
+
+TEST_CASE("shake-couple --fluid off takes the static buoyancy's sea water from --fluid_density", "[stage]") {
+  // Before, the fluid-off buoyancy kept the library's 1000 kg/m^3 whatever the options said (issue
+  // 16). From the tiny slope's equilibrium under 1000 kg/m^3, water of 2000 kg/m^3 adds an upward
+  // (2000 - 1000) g V per disk: the disks' mean vertical velocity grows at (1000 / rho_s) g until the
+  // base contacts have unloaded, which takes longer than the 5e-5 s (model) run here (measured:
+  // 92 % of the free rate), so it must lie within 80-105 % of (1000 / rho_s) g t; the default water
+  // leaves the packing at rest (under 1 % of that).
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("shake-buoyancy");
+  const std::string in = (dir / "consolidate.h5").string();
+  const auto mean_vy = [&](const std::string& extra, double& t, double& rho_s) {
+    const std::string out = (work / "s.h5").string();
+    REQUIRE(run(bin("shake-couple") + " --in " + in + " --out " + out + " --fluid off --shaking off --duration 0.05 --threads 1" + extra,
+                (work / "log").string()) == 0);
+    auto f = h5::open_file(out);
+    const auto v = h5::read_2d<double>(f, "/particles/velocity");
+    const auto r = h5::read_1d<double>(f, "/particles/radius");
+    const auto rho = h5::read_1d<double>(f, "/particles/density");
+    double mv = 0, m = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      mv += rho[i] * r[i] * r[i] * v(i, 1);
+      m += rho[i] * r[i] * r[i];
+    }
+    t = h5::read_double_attribute(f, "time");
+    rho_s = m / [&] { double a = 0; for (double x : r) a += x * x; return a; }();
+    f = {};
+    fs::remove(out);
+    return mv / m;
+  };
+  double t = 0, rho_s = 0;
+  const double at_rest = mean_vy("", t, rho_s);
+  const double heavy = mean_vy(" --fluid_density 2000", t, rho_s);
+  const double free_rate = (2000.0 - 1000.0) / rho_s * 9810.0 * t;
+  INFO("mean vy " << at_rest << " / " << heavy << " m/s, free rate " << free_rate << " m/s at t = " << t << " s");
+  CHECK(std::fabs(at_rest) < 0.01 * free_rate);
+  CHECK(heavy > 0.80 * free_rate);
+  CHECK(heavy < 1.05 * free_rate);
+  fs::remove_all(work);
+}
