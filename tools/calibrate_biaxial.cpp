@@ -110,6 +110,7 @@ int main(int argc, char** argv) {
     std::vector<ProvenanceEntry> prov;
     if (!ctx.in_path.empty()) {
       StateFile in = read_state(ctx.in_path, sys, {"deposit"});
+      reconcile_contact_law(in, ctx, settings.jiang);
       prov = in.provenance;
       sys.settings = settings;
       cut_biaxial_specimen(sys, p.specimen);

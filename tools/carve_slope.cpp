@@ -72,6 +72,8 @@ int main(int argc, char** argv) {
     settings.threads = static_cast<int>(ctx.threads);
     sys.settings = settings;
     StateFile in = read_state(ctx.in_path, sys, {"deposit"});
+    reconcile_contact_law(in, ctx, settings.jiang);
+    sys.settings.jiang = settings.jiang;
     sys.time = 0.0;
     double x0 = 0, x1 = 0;
     box_x_range(sys, ctx.in_path, x0, x1);

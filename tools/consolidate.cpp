@@ -72,6 +72,8 @@ int main(int argc, char** argv) {
     if (resume && !resuming) log_info("consolidate: no checkpoint at " + checkpoint_path + "; starting from --in");
     // The input is checked (format, stage) before the checkpoint, so a wrong --in is named as such.
     StateFile in = read_state(ctx.in_path, sys, {"carve-slope", "consolidate"});
+    reconcile_contact_law(in, ctx, settings.jiang);
+    sys.settings.jiang = settings.jiang;
     const std::string fingerprint = std::to_string(sys.particles.size()) + "|" + std::to_string(in.header.time) + "|" +
                                     (in.provenance.empty() ? std::string() : in.provenance.back().finished) + "|" +
                                     checkpoint_fingerprint(ctx);

@@ -160,6 +160,8 @@ int main(int argc, char** argv) {
     sys.settings = settings;
     // The input is checked (format, stage) before the checkpoint, so a wrong --in is named as such.
     StateFile in = read_state(ctx.in_path, sys, {"deposit", "carve-slope", "consolidate", "shake-couple"});
+    reconcile_contact_law(in, ctx, settings.jiang);
+    sys.settings.jiang = settings.jiang;
     std::string input_identity = std::to_string(sys.particles.size()) + "|" + std::to_string(in.header.time) + "|" +
                                  (in.provenance.empty() ? std::string() : in.provenance.back().finished);
     p.fingerprint = input_identity + "|" + checkpoint_fingerprint(ctx);

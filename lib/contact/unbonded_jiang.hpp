@@ -38,6 +38,22 @@ struct UnbondedJiangParams {
   }
 };
 
+// The law's material constants by their case-file keys: what every state file records of the law
+// it was made with (/parameters/contact_law, docs/state-format.md) and a later stage adopts unless
+// it is given the key itself. The dashpots are stage settings and are not recorded.
+struct ContactLawKey {
+  const char* key;
+  double UnbondedJiangParams::*member;
+  const char* unit;
+};
+inline constexpr ContactLawKey kContactLawMaterialKeys[] = {
+    {"normal_stiffness", &UnbondedJiangParams::normal_stiffness, "N/m"},
+    {"plastic_ratio", &UnbondedJiangParams::plastic_ratio, "-"},
+    {"shear_stiffness", &UnbondedJiangParams::shear_stiffness, "N/m"},
+    {"friction", &UnbondedJiangParams::friction, "-"},
+    {"rolling_width_ratio", &UnbondedJiangParams::rolling_width_ratio, "-"},
+};
+
 // kLedger = true also fills the energy terms of ContactForces (friction, hysteresis, rolling);
 // the forces and the history are the same bits either way.
 // The law's dashpot constants (contact/viscous_dashpot.hpp), for a force loop to evaluate once.

@@ -823,6 +823,10 @@ void write_state(const std::string& path, const DemSystem& sys, const StateHeade
       write_walls(f, sys.walls);
       write_engine_state(f, sys);
       write_breaks(f, sys.breaks);
+      {
+        auto law = h5::create_group(f, "/parameters/contact_law");
+        for (const auto& k : kContactLawMaterialKeys) h5::write_attribute(law, k.key, sys.settings.jiang.*k.member);
+      }
       if (extra) extra(f);
       // The sidecar describes /particles only; /fluid and /frames grids are not in it yet.
       f.close();
@@ -882,6 +886,17 @@ StateFile read_state(const std::string& path, DemSystem& sys, const std::vector<
   if (!lists) in.bonds = std::move(contact_bonds);
   in.breaks = read_breaks(f, path);
   out.provenance = read_provenance(f);
+  if (h5::exists(f, "/parameters/contact_law")) {
+    auto law = h5::open_group(f, "/parameters/contact_law");
+    for (const auto& k : kContactLawMaterialKeys)
+      if (h5::has_attribute(law, k.key)) {
+        const double v = h5::read_double_attribute(law, k.key);
+        if (!std::isfinite(v) || v < 0)
+          throw InputError(path + ": /parameters/contact_law " + k.key + " = " + std::to_string(v) +
+                           " (the file is damaged; rerun the stage that wrote it)");
+        out.contact_law.push_back({k.key, v});
+      }
+  }
 
   sys.particles = std::move(in.particles);
   sys.walls = std::move(in.walls);

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "integrate/dem_system.hpp"
@@ -43,6 +44,9 @@ struct StateFile {
   bool forces_restored = false;      // /state forces matched and were restored
   std::size_t contacts_read = 0;     // /contacts records passed to the system
   std::size_t contacts_skipped = 0;  // records naming unknown particle ids or walls
+  // /parameters/contact_law: the law the file was made with (key, value); empty for files written
+  // before it was recorded.
+  std::vector<std::pair<std::string, double>> contact_law;
 };
 
 // Writes sys as a state file at path, atomically: everything goes to <path>.tmp.<pid> in the same

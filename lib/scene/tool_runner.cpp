@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -163,6 +164,8 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
       std::fprintf(stderr, "%s: %s (see %s --help)\n", me.c_str(), msg.c_str(), me.c_str());
       return 2;
     }
+    for (const CLI::Option* o : app.get_options())
+      if (o->count() > 0 && !o->get_lnames().empty()) ctx.given.push_back(o->get_lnames().front());
     check_output_path(ctx.out_path);
     // --out naming the input (the same file by another spelling, or a link to it) would replace
     // the input the stage is still reading from: refused before anything runs.
@@ -186,6 +189,26 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
     std::fprintf(stderr, "%s: %s\n", me.c_str(), e.what());
     return 1;
   }
+}
+
+bool ToolContext::was_given(const std::string& key) const { return std::find(given.begin(), given.end(), key) != given.end(); }
+
+void reconcile_contact_law(const StateFile& in, const ToolContext& ctx, UnbondedJiangParams& law) {
+  for (const auto& [key, recorded] : in.contact_law)
+    for (const auto& k : kContactLawMaterialKeys) {
+      if (key != k.key || law.*k.member == recorded) continue;
+      char line[300];
+      if (ctx.was_given(key)) {
+        std::snprintf(line, sizeof line, "%s = %.6g %s here, but the input %s was made with %.6g %s: the contacts change law now",
+                      k.key, law.*k.member, k.unit, ctx.in_path.c_str(), recorded, k.unit);
+        log_warning(line);
+      } else {
+        std::snprintf(line, sizeof line, "%s: %s = %.6g %s, as the input was made with (this tool's default is %.6g)",
+                      ctx.tool.c_str(), k.key, recorded, k.unit, law.*k.member);
+        log_info(line);
+        law.*k.member = recorded;
+      }
+    }
 }
 
 std::string checkpoint_path_for(const std::string& out) {

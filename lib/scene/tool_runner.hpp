@@ -27,6 +27,9 @@ struct ToolContext {
   std::string command_line;
   std::string started;  // ISO 8601 UTC
   long threads = 0;
+  // The options this run was given (command line or case file), by their long names.
+  std::vector<std::string> given;
+  bool was_given(const std::string& key) const;
   // This run's provenance entry with the given status (finished = now).
   ProvenanceEntry provenance(const std::string& status = "ok") const;
 };
@@ -48,6 +51,12 @@ std::string checkpoint_fingerprint(const ToolContext& ctx);
 void stamp_checkpoint(hid_t checkpoint_group, const std::string& fingerprint, uint64_t threads);
 void check_checkpoint_stamp(hid_t checkpoint_group, const std::string& path, const std::string& fingerprint,
                             uint64_t threads);
+
+// The contact law of a stage that reads a state file (docs/state-format.md, "The contact law a
+// file was made with"): each material key the run was not given takes the input's recorded value
+// (told when it differs from this tool's default); a key given with another value than the
+// input's is kept and warned about, naming both. Files from before the record change nothing.
+void reconcile_contact_law(const StateFile& in, const ToolContext& ctx, UnbondedJiangParams& law);
 
 int run_tool(int argc, char** argv, const ToolSpec& spec,
              const std::function<void(ParameterSet&, ToolContext&)>& declare,

@@ -101,3 +101,38 @@ TEST_CASE("consolidate --resume continues a checkpoint (ramp or relaxation) bit 
   CHECK(slurp((work / "log.6").string()).find("other inputs or options") != std::string::npos);
   fs::remove_all(work);
 }
+
+TEST_CASE("a stage takes the contact law its input was made with unless given one, and names both values when given another", "[stage]") {
+  // Before, a normal_stiffness set for one stage was silently back at 6e8 N/m in the next (issue 16):
+  // no state file recorded the law. Every state now carries /parameters/contact_law.
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("contact-law-record");
+  const std::string cfg = (dir / "case.toml").string();
+  const std::string carve = (work / "carve.h5").string(), adopted = (work / "adopted.h5").string(),
+                    changed = (work / "changed.h5").string();
+  REQUIRE(run(bin("carve-slope") + " --config " + cfg + " --in " + (dir / "deposit.h5").string() + " --out " + carve +
+                  " --threads 1 --relax_crossings 0 --normal_stiffness 9e8",
+              (work / "log.carve").string()) == 0);
+  const auto recorded = [](const std::string& path) {
+    auto f = h5::open_file(path);
+    return h5::read_double_attribute(h5::open_group(f, "/parameters/contact_law"), "normal_stiffness");
+  };
+  CHECK(recorded(carve) == 9e8);
+  const std::string c500 = bin("consolidate") + " --config " + cfg + " --section consolidate-500g --in " + carve + " --threads 1";
+  REQUIRE(run(c500 + " --out " + adopted, (work / "log.adopted").string()) == 0);
+  CHECK(slurp((work / "log.adopted").string()).find("normal_stiffness = 9e+08 N/m, as the input was made with") != std::string::npos);
+  CHECK(recorded(adopted) == 9e8);
+  REQUIRE(run(c500 + " --out " + changed + " --normal_stiffness 6e8", (work / "log.changed").string()) == 0);
+  const std::string warned = slurp((work / "log.changed").string());
+  INFO(warned);
+  CHECK(warned.find("normal_stiffness = 6e+08 N/m here, but the input") != std::string::npos);
+  CHECK(warned.find("was made with 9e+08 N/m") != std::string::npos);
+  CHECK(recorded(changed) == 6e8);
+  // The other material keys are recorded too (the tiny case's defaults).
+  auto f = h5::open_file(changed);
+  auto law = h5::open_group(f, "/parameters/contact_law");
+  CHECK(h5::read_double_attribute(law, "friction") == 0.5);
+  CHECK(h5::read_double_attribute(law, "shear_stiffness") == 4e8);
+  f = {};
+  fs::remove_all(work);
+}
