@@ -115,6 +115,12 @@ std::vector<T> read_nd(hid_t loc, const std::string& path, std::vector<hsize_t>&
   dims.assign(static_cast<std::size_t>(std::max(rank, 0)), 0);
   if (rank > 0) H5Sget_simple_extent_dims(space, dims.data(), nullptr);
   const hssize_t n = H5Sget_simple_extent_npoints(space);
+  // No dataset of a state file comes near 2^28 values (the paper case holds about 1e6 in its
+  // largest); a damaged header claiming 2^31 would otherwise end in std::bad_alloc (exit 1).
+  constexpr hssize_t kMaxValues = hssize_t{1} << 28;
+  if (n > kMaxValues)
+    throw InputError(file_name(loc) + ": dataset " + object_path(loc, path) + " claims " + std::to_string(n) +
+                     " values, more than any state holds (2^28): the file is damaged");
   std::vector<T> out(static_cast<std::size_t>(std::max<hssize_t>(n, 0)));
   if (!out.empty() && H5Dread(dset, Types<T>::mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
     fail(loc, path, "read dataset");

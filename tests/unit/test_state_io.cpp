@@ -600,4 +600,14 @@ TEST_CASE("a state with a NaN gravity, a zero scale_N, a wall at infinity or bre
                   H5Dclose);
   });
   CHECK_THAT(shape, Contains("/bonds/breaks/position has shape (1, 0) but (1, 2) is needed"));
+  // An id array whose header claims 2^29 values (never written, so the file stays small): refused
+  // as damaged before anything is allocated (it ended in std::bad_alloc, exit 1).
+  const std::string huge = message(good, nothing, [](const std::string& path) {
+    h5::Handle f(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    H5Ldelete(f, "/particles/id", H5P_DEFAULT);
+    const hsize_t dims[1] = {hsize_t{1} << 29};
+    h5::Handle space(H5Screate_simple(1, dims, nullptr), H5Sclose);
+    h5::Handle ds(H5Dcreate2(f, "/particles/id", H5T_NATIVE_UINT64, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+  });
+  CHECK_THAT(huge, Contains("/particles/id claims 536870912 values"));
 }
