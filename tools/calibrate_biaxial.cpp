@@ -1,4 +1,4 @@
-// calibrate-biaxial: the biaxial calibration of the MH bond (PHYSICS.md section 8, docs/biaxial.md).
+// calibrate-biaxial: the biaxial calibration of the MH bond (docs/physics.md section 8, docs/biaxial.md).
 // One specimen (its own UCM deposit without gravity, or cut from a `deposit` state), consolidated
 // to the bonding stress; per MH saturation a copy is bonded, consolidated to sigma'_3 and tested
 // drained (monotonic, strain control) and undrained (cyclic, constant area, stress control).
@@ -24,20 +24,20 @@ int main(int argc, char** argv) {
   bool figures = true;
   ToolSpec spec{"calibrate-biaxial",
                 "calibrate-biaxial: drained monotonic and undrained cyclic biaxial tests of MH-bonded specimens over a "
-                "sweep of MH saturations (PHYSICS.md section 8)",
+                "sweep of MH saturations (docs/physics.md section 8)",
                 {"deposit"}, false};
   auto declare = [&](ParameterSet& ps, ToolContext&) {
     ps.text("saturations", saturations, "MH saturations S_MH to test, percent, comma-separated (0 = unbonded)");
     // Specimen.
-    ps.real("specimen_width", p.specimen.width, "m", "Width of the specimen (PHYSICS.md 8: 0.25 m)", 1e-3, 100);
-    ps.real("specimen_height", p.specimen.height, "m", "Height of the specimen (PHYSICS.md 8: 0.5 m)", 1e-3, 100);
+    ps.real("specimen_width", p.specimen.width, "m", "Width of the specimen (docs/physics.md 8: 0.25 m)", 1e-3, 100);
+    ps.real("specimen_height", p.specimen.height, "m", "Height of the specimen (docs/physics.md 8: 0.5 m)", 1e-3, 100);
     ps.real("d_min", p.specimen.psd.d_min, "m", "Smallest disk diameter", 1e-6, 10);
     ps.real("d50", p.specimen.psd.d50, "m", "Median diameter by area (50 % passing)", 1e-6, 10);
     ps.real("d_max", p.specimen.psd.d_max, "m", "Largest disk diameter", 1e-6, 10);
     ps.integer("size_classes", p.specimen.psd.classes, "-", "Number of size classes between d_min and d_max", 1, 1000);
     ps.real("density", p.specimen.density, "kg/m^3", "Grain density (Table 1)", 1, 1e5);
     ps.real("target_void_ratio", p.specimen.target_void_ratio, "-", "Target planar void ratio of the UCM deposit", 0.05, 2.0);
-    ps.integer("layers", p.specimen.layers, "-", "UCM layers of the specimen (PHYSICS.md 8: 5)", 1, 1000);
+    ps.integer("layers", p.specimen.layers, "-", "UCM layers of the specimen (docs/physics.md 8: 5)", 1, 1000);
     ps.real("undercompaction_ratio", p.specimen.undercompaction_ratio, "-", "U_1 of the UCM deposit", 0.0, 1.0);
     ps.integer("seed", p.specimen.seed, "-", "Random seed of the disk generation", 0);
     ps.real("compaction_friction", p.specimen.compaction_friction, "-", "Friction while the layers are pressed", 0.0, 10.0);

@@ -1,7 +1,7 @@
-// carve-slope: step 2 of the study (PHYSICS.md section 7): cuts the slope out of a deposit, tags
+// carve-slope: step 2 of the study (docs/physics.md section 7): cuts the slope out of a deposit, tags
 // zone 1 (the MH-bearing layer) and the monitoring disks A-D, and re-equilibrates. slope_angle is
 // the face wanted after the final (1000 g) consolidation; carve_compensation chooses the angle
-// carved to anticipate the consolidation's settlement (PHYSICS.md 13.4, docs/models.md).
+// carved to anticipate the consolidation's settlement (docs/physics.md 13.4, docs/models.md).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,13 +21,13 @@ int main(int argc, char** argv) {
   SlopeParams sp;
   DemSettings settings;
   // The carved 45-degree face is not stable without cement (mu = 0.5, weak rolling resistance), so
-  // no equilibrium criterion can be met before consolidate bonds it (PHYSICS.md section 7 step 3).
+  // no equilibrium criterion can be met before consolidate bonds it (docs/physics.md section 7 step 3).
   // The relaxation here releases the unloading of the carved body: a fixed number of elastic wave
   // crossings of the box (c = d50 sqrt(K_n / m_50)), then the unbalanced-force ratio is reported.
   double relax_crossings = 1.0;
   double local_damping = 0.7;
   std::string carve_compensation = "off";
-  // The one-d estimate's inputs (PHYSICS.md 13.4). M: the secant 1-D modulus of the Table 1
+  // The one-d estimate's inputs (docs/physics.md 13.4). M: the secant 1-D modulus of the Table 1
   // packing from the carve to 1000 g, back-computed from the demo's crest and toe settlements
   // (docs/models.md, "Carving"); it scales with normal_stiffness, not with d50.
   double constrained_modulus = 2.7e8;

@@ -1,4 +1,4 @@
-// consolidate: steps 3-4 of the study (PHYSICS.md section 7). On a carve-slope state: contact
+// consolidate: steps 3-4 of the study (docs/physics.md section 7). On a carve-slope state: contact
 // bonds on every touching pair, gravity ramp (500 g), relaxation. On a consolidate state: MH
 // bonds replace the bonds of zone 1 at mh_saturation, gravity ramp (1000 g), relaxation.
 // Checkpoints every checkpoint_minutes; --resume continues from the last one of the same --out.
@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     ps.real("gravity", p.target_gravity, "m/s^2", "Target gravity of the ramp (500 g = 4905, 1000 g = 9810)", 0, 2e4);
     ps.real("ramp_time", p.ramp_time, "s", "Duration of the linear gravity ramp (model time)", 1e-6, 100);
     ps.real("local_damping", p.local_damping, "-", "Local damping during the ramp and relaxation", 0, 0.99);
-    ps.flag("static_buoyancy", p.static_buoyancy, "Upward force V rho_h(y) g on submerged disks (PHYSICS.md 7 step 3)");
+    ps.flag("static_buoyancy", p.static_buoyancy, "Upward force V rho_h(y) g on submerged disks (docs/physics.md 7 step 3)");
     ps.real("fluid_density", p.fluid_density, "kg/m^3", "Sea-water density at the surface (Table 1)", 1, 1e4);
     ps.real("bulk_modulus", p.bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, 1e12);
     ps.real("surface_pressure", p.surface_pressure, "Pa", "Pressure at the sea surface", 0, 1e8);

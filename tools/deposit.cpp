@@ -1,4 +1,4 @@
-// deposit: step 1 of the study (PHYSICS.md section 7), multilayer under-compaction of a
+// deposit: step 1 of the study (docs/physics.md section 7), multilayer under-compaction of a
 // polydisperse disk assembly in a box, to rest under gravity. Writes a state of stage `deposit`.
 #include <cstdio>
 #include <filesystem>

@@ -1,5 +1,5 @@
 // postprocess: figures (PNG or SVG with their gnuplot scripts and CSV data), tables and an XDMF
-// time series of the frames, from any mhslide state file (ARCHITECTURE.md; docs/postprocess.md).
+// time series of the frames, from any mhslide state file (docs/architecture.md; docs/postprocess.md).
 // Whatever the file holds is drawn, whatever it lacks is skipped with a one-line note; the folder
 // appears complete or not at all (written beside --out under a temporary name, then renamed).
 #include <cstdio>

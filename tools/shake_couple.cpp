@@ -1,5 +1,5 @@
-// shake-couple: the coupled time loop (ARCHITECTURE.md). Runs any valid state for --duration
-// prototype seconds with base shaking (PHYSICS.md section 4), the fluid on or off and each fluid
+// shake-couple: the coupled time loop (docs/architecture.md). Runs any valid state for --duration
+// prototype seconds with base shaking (docs/physics.md section 4), the fluid on or off and each fluid
 // force switchable, writing /history, /frames and the final state; checkpoints every
 // checkpoint_minutes, and --resume continues from the last checkpoint of the same --out.
 #include <cstdio>
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
                 {"deposit", "carve-slope", "consolidate", "shake-couple"}, true};
   auto declare = [&](ParameterSet& ps, ToolContext&) {
     ps.real("duration", p.duration, "s (prototype)", "Time to run; model seconds = duration / scale_N", 0, 1e7);
-    ps.choice("shaking", shaking_switch, "Base shaking of the box (PHYSICS.md 4)", {"on", "off"});
+    ps.choice("shaking", shaking_switch, "Base shaking of the box (docs/physics.md 4)", {"on", "off"});
     ps.real("base_frequency", p.shaking.frequency, "Hz (prototype)", "Input frequency (the study: 3 Hz; model x scale_N)", 1e-6, 1e6);
     ps.real("base_amplitude", p.shaking.amplitude, "g (prototype)", "Peak input acceleration (the study: 0.5 g)", 0, 100);
     ps.real("base_ramp_up_cycles", p.shaking.ramp_up_cycles, "cycles", "Linear rise to the peak (the study: 15)", 0, 1e6);
@@ -60,11 +60,11 @@ int main(int argc, char** argv) {
             "Acceleration record replacing the sine: CSV of prototype time (s), acceleration (g); baseline-corrected");
     ps.choice("fluid", fluid_switch, "Pore fluid on or off (off: static buoyancy stays on)", {"on", "off"});
     ps.flag("drag", p.coupling.drag, "Fluid drag on the disks (and its reaction)");
-    ps.choice("drag_law", drag_law, "Drag law (PHYSICS.md 6)", {"ergun-wen-yu", "di-felice"});
+    ps.choice("drag_law", drag_law, "Drag law (docs/physics.md 6)", {"ergun-wen-yu", "di-felice"});
     ps.flag("pressure_gradient", p.coupling.pressure_gradient, "Pressure-gradient force -V grad p (includes buoyancy)");
-    ps.flag("magnus", p.coupling.magnus, "Magnus lift, C_M = 0.26 Gamma^0.45 (seed Eq 8-9)");
+    ps.flag("magnus", p.coupling.magnus, "Magnus lift, C_M = 0.26 Gamma^0.45 (study Eq 8-9)");
     ps.flag("magnus_low_re", p.coupling.magnus_params.low_re_branch, "Magnus C_M = 2 Gamma below Re = 1");
-    ps.choice("force_mapping", mapping, "2D/3D force mapping (PHYSICS.md 6)", {"sphere-to-disk", "conservative"});
+    ps.choice("force_mapping", mapping, "2D/3D force mapping (docs/physics.md 6)", {"sphere-to-disk", "conservative"});
     ps.choice("fluid_model", fluid_model, "Locally averaged equations: A (-eps grad p, pressure force on the disks) or B "
               "(-grad p, drag over eps; docs/fluid.md)", {"A", "B"});
     ps.choice("fluid_regime", fluid_regime,
@@ -128,7 +128,7 @@ int main(int argc, char** argv) {
             "(postprocess reads the checkpoint meanwhile; 0: off)", 0, 1e9);
     declare_contact_law(ps, settings.jiang);
     declare_integration(ps, settings);
-    declare_shaking_dashpots(ps, settings.jiang);  // dashpot_form, wave_damping_ratio (PHYSICS.md 13.2)
+    declare_shaking_dashpots(ps, settings.jiang);  // dashpot_form, wave_damping_ratio (docs/physics.md 13.2)
   };
   auto body = [&](ToolContext& ctx) {
     p.frame_times = parse_times(frames);

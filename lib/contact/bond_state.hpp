@@ -1,5 +1,5 @@
 #pragma once
-// State of one cemented contact: a contact bond (PHYSICS.md section 3) or an MH bond (section 2).
+// State of one cemented contact: a contact bond (docs/physics.md section 3) or an MH bond (section 2).
 // Bonds live in a store indexed from the contact history (ContactHistory::bond), so an unbonded
 // contact carries no bond data and pays no bond checks.
 #include <cstdint>
@@ -24,13 +24,13 @@ struct BondState {
   double shear_stiffness = 0;    // K_s^b, N/m
   double rolling_stiffness = 0;  // K_m^b, N m/rad per metre (0 for a contact bond)
   // Strengths. Contact bond: tensile_strength and shear_strength (N/m). MH bond: R_t, R_c, R_s0
-  // (N/m), R_m0 (N m/m) of the envelope of PHYSICS.md section 2.4, and the width B.
+  // (N/m), R_m0 (N m/m) of the envelope of docs/physics.md section 2.4, and the width B.
   double tensile_strength = 0;
   double compressive_strength = 0;
   double shear_strength = 0;
   double moment_strength = 0;
   double width = 0;  // B, m
-  // The dashpot coefficients of the bonded contact (seed Eq 5-7 with the bond's stiffnesses), c_n,
+  // The dashpot coefficients of the bonded contact (study Eq 5-7 with the bond's stiffnesses), c_n,
   // c_s (N s/m per metre), c_r (N m s/rad per metre): constant over the bond's life, so computed at
   // its first step and kept (a cache, not state: never written, recomputed to the same bits after a
   // restart). dashpot_normal < 0: not yet computed.

@@ -1,5 +1,5 @@
 #pragma once
-// A contact that may be cemented: while its bond (contact bond, PHYSICS.md section 3, or MH bond,
+// A contact that may be cemented: while its bond (contact bond, docs/physics.md section 3, or MH bond,
 // section 2) is intact the bonded springs carry the load, with the section 1 dashpots in parallel;
 // when it breaks the forces are handed to the unbonded law by the rules of section 2.5 (and 3),
 // and from then on the contact is the unbonded one of section 1 (no re-bonding).
@@ -35,7 +35,7 @@ inline void hand_over_broken_bond(const UnbondedJiangParams& p, const BondState&
 }
 
 // The dashpot coefficients of an intact bond (the law's dashpot form with the bond's own springs:
-// seed Eq 5-7, or c = 2 xi K^b / w_0 for the Kelvin-Voigt form; the MH bond's rolling dashpot is
+// study Eq 5-7, or c = 2 xi K^b / w_0 for the Kelvin-Voigt form; the MH bond's rolling dashpot is
 // B^2 c_n / 12, so 2 xi K_m^b / w_0 with K_m^b = K_n^b B^2/12), kept in the bond after its first step.
 // Out of line: once per bond. A caller that changes the law's dashpots while bonds hold cached
 // coefficients clears them first (clear_bond_dashpot_cache).

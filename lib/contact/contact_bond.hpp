@@ -1,5 +1,5 @@
 #pragma once
-// Contact bond outside the hydrate zone (PHYSICS.md section 3; PFC2D's linear contact bond,
+// Contact bond outside the hydrate zone (docs/physics.md section 3; PFC2D's linear contact bond,
 // seed: 1 kN/m). While intact: linear springs K_n, K_s, tension carried, no slip, no resistance to
 // rotation. It breaks in tension when -F_n exceeds the normal (tensile) strength, or in shear when
 // |F_s| exceeds the shear strength.

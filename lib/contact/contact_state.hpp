@@ -1,6 +1,6 @@
 #pragma once
 #include <cstdint>
-// Plain state shared by the contact laws. Conventions (PHYSICS.md section 1): n is the unit normal
+// Plain state shared by the contact laws. Conventions (docs/physics.md section 1): n is the unit normal
 // from i to j, t = (-n_y, n_x). Forces are reported as acting on j (normal along n, repulsive
 // positive; shear along t); i takes the opposite. The moment acts +M on i and -M on j.
 

@@ -1,5 +1,5 @@
 #pragma once
-// Hysteretic (Walton-Braun type) normal spring, PHYSICS.md section 1 (seed Fig 2 concept):
+// Hysteretic (Walton-Braun type) normal spring, docs/physics.md section 1 (seed Fig 2 concept):
 // loading along K_n, unloading and reloading along K_un = K_n/s_p, with plastic overlap memory
 // delta_0 = delta_max (1 - s_p). Without dashpots the restitution is sqrt(s_p).
 #include <algorithm>

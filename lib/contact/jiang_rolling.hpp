@@ -1,5 +1,5 @@
 #pragma once
-// Rolling resistance of Jiang et al. (2005), seed Eq 3-4: contact width B_r = beta R_bar,
+// Rolling resistance of Jiang et al. (2005), study Eq 3-4: contact width B_r = beta R_bar,
 // rolling stiffness K_m = K_n (beta R_bar)^2 / 12, perfectly plastic cap |M| <= F_n beta R_bar / 6.
 #include <cmath>
 

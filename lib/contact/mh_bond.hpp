@@ -1,5 +1,5 @@
 #pragma once
-// The MH (methane hydrate) cement bond, PHYSICS.md section 2 (seed Eq 1, 2, 10; Jiang et al. 2013
+// The MH (methane hydrate) cement bond, docs/physics.md section 2 (study Eq 1, 2, 10; Jiang et al. 2013
 // ICSMGE Eq 2a-c for the bonded response). Each part is a small pure function:
 //   mh_bond_width          bond width B from MH saturation (section 2.2)
 //   mh_strength            q_max = q*_max(T, sigma_w) + xi log10(rate), xi = a sigma_w (T/T* + b) (Eq 1-2)
@@ -46,7 +46,7 @@ enum class MhRateMode { clamped, literal };  // section 2.3 default / Eq 2 as pr
 struct MhStrengthParams {
   double a = -3.7;                 // Eq 2, per MPa
   double b = -1.0;                 // Eq 2
-  double reference_temperature = 273.15;  // T*, K (the seed prints 237 K; see docs/bonds.md)
+  double reference_temperature = 273.15;  // T*, K (the study prints 237 K; see docs/bonds.md)
   MhRateMode rate_mode = MhRateMode::clamped;
   double min_log_rate = -2.0, max_log_rate = 1.0;  // clamped mode: the experimental range of log10(%/min)
   // q*_max placeholder fit (section 2.3): (c0 + c1 sigma_w)[1 + c2 (273.15 - T)] MPa, floored.

@@ -1,5 +1,5 @@
 #pragma once
-// Incremental tangential spring with a Coulomb cap, PHYSICS.md section 1 (seed Eq 3-7 family):
+// Incremental tangential spring with a Coulomb cap, docs/physics.md section 1 (study Eq 3-7 family):
 // dF_s = -K_s du_s, |F_s| <= mu F_n. No hysteresis. Returns true while sliding.
 #include <cmath>
 

@@ -1,10 +1,10 @@
 #pragma once
-// The study's unbonded contact (PHYSICS.md section 1, seed Eq 3-7): hysteretic normal spring,
+// The study's unbonded contact (docs/physics.md section 1, study Eq 3-7): hysteretic normal spring,
 // tangential spring with Coulomb cap, Jiang rolling spring with cap, and viscous dashpots acting in
 // parallel outside the caps. The total normal force is clipped at >= 0 (no attraction), the normal
 // dashpot acts only while the elastic force is positive, and the shear dashpot is off while
 // sliding (PFC "slip" mode). Used for disk-disk and disk-wall contacts alike. The dashpots are the
-// seed's r form or the Kelvin-Voigt form of a stated wave damping ratio (contact/viscous_dashpot.hpp).
+// study's r form or the Kelvin-Voigt form of a stated wave damping ratio (contact/viscous_dashpot.hpp).
 #include <algorithm>
 #include <cmath>
 
@@ -25,13 +25,13 @@ struct UnbondedJiangParams {
   double normal_damping_ratio = 0.1;  // r_n (critical_ratio dashpots)
   double shear_damping_ratio = 0.1;   // r_s (critical_ratio dashpots)
   bool shear_dashpot_while_sliding = false;
-  // The dashpots' form (contact/viscous_dashpot.hpp): the seed's r form unless a stage sets the
+  // The dashpots' form (contact/viscous_dashpot.hpp): the study's r form unless a stage sets the
   // Kelvin-Voigt form with its wave damping ratio xi and input angular frequency w_0 (shake-couple).
   DashpotForm dashpot_form = DashpotForm::critical_ratio;
   double wave_damping_ratio = 0.003;   // xi, fraction
   double wave_angular_frequency = 0;   // w_0, rad/s (model)
 
-  // Largest spring stiffness seen by a disk (PHYSICS.md section 1): max(K_un, 3 K_s).
+  // Largest spring stiffness seen by a disk (docs/physics.md section 1): max(K_un, 3 K_s).
   double critical_stiffness() const { return std::max(normal_stiffness / plastic_ratio, 3.0 * shear_stiffness); }
   DashpotParams dashpots() const {
     return {normal_damping_ratio, shear_damping_ratio, dashpot_form, wave_damping_ratio, wave_angular_frequency};

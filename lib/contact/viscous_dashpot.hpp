@@ -1,11 +1,11 @@
 #pragma once
 // Viscous dashpots in parallel with a contact's springs, in one of two forms (docs/models.md):
 //
-//  - critical_ratio, the seed's Eq 5-7: c_n = r_n 2 sqrt(m K_n), c_s = r_s 2 sqrt(m K_s),
+//  - critical_ratio, the study's Eq 5-7: c_n = r_n 2 sqrt(m K_n), c_s = r_s 2 sqrt(m K_s),
 //    c_r = (beta R_bar)^2 c_n / 12, with m the effective mass (the disk's mass at a wall). r is a
 //    fraction of the contact's own critical damping; for a wave of angular frequency w it acts as a
-//    damping ratio of about r w sqrt(m/K) (1-2 % at the study's 3 Hz prototype, PHYSICS.md 13.2).
-//  - kelvin_voigt, PHYSICS.md 13.2: c = 2 xi K / w_0 for every spring K, with w_0 the input's
+//    damping ratio of about r w sqrt(m/K) (1-2 % at the study's 3 Hz prototype, docs/physics.md 13.2).
+//  - kelvin_voigt, docs/physics.md 13.2: c = 2 xi K / w_0 for every spring K, with w_0 the input's
 //    angular frequency (model scale). A spring K with a dashpot c in parallel, strained at w, loses
 //    pi c w u^2 = 4 pi (c w / 2K) (K u^2 / 2) per cycle: a damping ratio c w/(2K) = xi w/w_0, so a
 //    wave at the input frequency is damped with the stated ratio xi, and the damping rises in
@@ -25,7 +25,7 @@ namespace mhslide {
 enum class DashpotForm : int { critical_ratio = 0, kelvin_voigt = 1 };
 
 struct DashpotParams {
-  double normal_damping_ratio = 0.1;  // r_n, critical_ratio form (PHYSICS.md default)
+  double normal_damping_ratio = 0.1;  // r_n, critical_ratio form (docs/physics.md default)
   double shear_damping_ratio = 0.1;   // r_s, critical_ratio form
   DashpotForm form = DashpotForm::critical_ratio;
   double wave_damping_ratio = 0.003;  // xi at the input frequency, kelvin_voigt form (fraction)
@@ -44,7 +44,7 @@ struct DashpotCoefficients {
 // the square root of the mass depends on the form in the contact loop and few constants stay live:
 //   c_n = normal_scale [sqrt(m)] normal_part,  c_s = shear_scale [sqrt(m)] shear_part,
 //   c_r = b^2 c_n rolling_factor / 12,
-// with sqrt(m) only in the critical_ratio form (the seed's order of operations, so its results are
+// with sqrt(m) only in the critical_ratio form (the study's order of operations, so its results are
 // unchanged to the bit). kelvin_voigt: scales 1, parts 2 xi K_un/w_0 and 2 xi K_s/w_0, and
 // rolling_factor s_p, so that c_r = b^2 (2 xi K_n/w_0)/12 = 2 xi K_m/w_0.
 // normal_stiffness K_n is the loading stiffness and plastic_ratio s_p = K_n/K_un the hysteretic
@@ -77,7 +77,7 @@ inline DashpotConstants dashpot_constants(const DashpotParams& p, double normal_
 }
 
 // The coefficients of one contact: effective_mass m, rolling width b = beta R_bar. One square root
-// (critical_ratio) or none (kelvin_voigt), and the one division by 12 the seed's form has always had.
+// (critical_ratio) or none (kelvin_voigt), and the one division by 12 the study's form has always had.
 inline DashpotCoefficients viscous_dashpot_coefficients(const DashpotConstants& k, double effective_mass,
                                                         double rolling_width) {
   DashpotCoefficients c;

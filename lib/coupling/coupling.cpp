@@ -204,7 +204,7 @@ void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
     // The conservative mapping gives the disks the sphere forces themselves, so the fluid's
     // reaction must be their sum over the cell's volume, beta = sum k_i V_i / V_cell
     // (docs/fluid.md); the sphere_to_disk default keeps Model A's f_pf = (1 - eps_3D) sum F_i /
-    // sum V_i (PHYSICS.md 6).
+    // sum V_i (docs/physics.md 6).
     std::vector<const MapSums*> from(static_cast<std::size_t>(nchunks));
 #pragma omp for schedule(dynamic, 8)
     for (long j = 0; j < ny; ++j) {
@@ -421,7 +421,7 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
         ForceSums& m = sums[c - off];
         m.mx += fm.x;  // sphere force: the fluid's reaction
         m.my += fm.y;
-        // F_M/W with W = m_sphere N g (PHYSICS.md 6); the division only for a new maximum.
+        // F_M/W with W = m_sphere N g (docs/physics.md 6); the division only for a new maximum.
         const double weight = PRHO[i] * (kPi * d * d * d / 6.0) * g;
         MRATIO[i] = fm_abs / weight;  // per disk, for the frames' F_M/W maps (seed Fig 10)
         if (fm_abs > max_ratio * weight) max_ratio = std::max(max_ratio, fm_abs / weight);

@@ -1,5 +1,5 @@
 #pragma once
-// Two-way coupling of the disks and the fluid (PHYSICS.md sections 5-6): porosity of the disks read
+// Two-way coupling of the disks and the fluid (docs/physics.md sections 5-6): porosity of the disks read
 // as fictitious spheres, the drag law, the pressure-gradient force, Magnus lift, the 2D/3D force
 // mapping and the reaction on the fluid. Called once per fluid step; the drag is then applied by
 // the DEM integrator implicitly at every DEM step with the current disk velocity.

@@ -1,5 +1,5 @@
 #pragma once
-// Drag laws on a fictitious sphere of diameter d (PHYSICS.md section 6), with w = |u - v| the
+// Drag laws on a fictitious sphere of diameter d (docs/physics.md section 6), with w = |u - v| the
 // speed of the fluid relative to the particle and eps the 3D porosity. Each returns
 //   k = beta / (1 - eps)  (kg m^-3 s^-1):  the force on the sphere is F = k V_s (u - v),
 // and the interphase coefficient beta = k (1 - eps): the force per unit volume on the fluid is

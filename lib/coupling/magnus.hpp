@@ -1,7 +1,7 @@
 #pragma once
-// Magnus lift on a spinning sphere (seed Eq 8-9; Tsuji, Morikawa & Mizuno 1985): with
+// Magnus lift on a spinning sphere (study Eq 8-9; Tsuji, Morikawa & Mizuno 1985): with
 // w_r = v - u the particle velocity relative to the fluid and Gamma = |omega| d / (2 |w_r|),
-// F_M = C_M (pi/8) rho d^2 |w_r|^2, C_M = 0.26 Gamma^0.45 (d is the diameter; PHYSICS.md 6),
+// F_M = C_M (pi/8) rho d^2 |w_r|^2, C_M = 0.26 Gamma^0.45 (d is the diameter; docs/physics.md 6),
 // directed along sign(omega) (-w_r,y, w_r,x)/|w_r| (backspin lifts). Optional low-Re branch
 // C_M = 2 Gamma (Rubinow & Keller 1961) when Re < 1. Zero below 1e-8 m/s relative speed.
 #include <array>

@@ -1,5 +1,5 @@
 #pragma once
-// Porosity of disks read as fictitious spheres (PHYSICS.md section 5): the 2D solid fraction per
+// Porosity of disks read as fictitious spheres (docs/physics.md section 5): the 2D solid fraction per
 // cell from the exact disk-cell overlap areas (or an n x n subsample of each disk's bounding
 // square, an option), then the Xu & Yu (1997) / Hoomans (1996) mapping
 //   eps_3D = 1 - (2/sqrt(pi sqrt 3)) (1 - eps_2D)^{3/2}

@@ -1,6 +1,6 @@
 #pragma once
 // The pore fluid: locally averaged, slightly compressible flow on a staggered (MAC) grid
-// (PHYSICS.md section 5, Model A default, Model B option), solved for the excess pressure over the
+// (docs/physics.md section 5, Model A default, Model B option), solved for the excess pressure over the
 // fluid's own compressible hydrostatic profile with the semi-implicit pressure correction of
 // section 5: explicit advection (first-order upwind) and viscosity, pointwise implicit drag, and a
 // symmetric positive-definite pressure-Helmholtz equation (matrix-free PCG with a Neumann-series
@@ -20,7 +20,7 @@
 
 namespace mhslide {
 
-// PHYSICS.md section 5 (docs/fluid.md, "Model B"). A: -eps grad p in the fluid, the disks get the
+// docs/physics.md section 5 (docs/fluid.md, "Model B"). A: -eps grad p in the fluid, the disks get the
 // drag and -V_s grad p, the reaction is the drag (and Magnus). B (Zhou et al. 2010's set II): -grad p
 // in the fluid, the disks get the Model A drag over eps and the Archimedes force -V_s grad p_h, and
 // the reaction is all of it (the Archimedes part cancels the fluid's -(1 - eps) grad p_h exactly).

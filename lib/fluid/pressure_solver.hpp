@@ -1,6 +1,6 @@
 #pragma once
 // Matrix-free preconditioned conjugate gradient for the fluid's pressure-Helmholtz equation on a
-// five-point stencil (PHYSICS.md section 5, step 4): (A q)_c = d_c q_c - sum_nb a_nb q_nb, with
+// five-point stencil (docs/physics.md section 5, step 4): (A q)_c = d_c q_c - sum_nb a_nb q_nb, with
 // a_nb = 0 across the domain boundary. The system is symmetric positive definite (a_w of cell c
 // equals a_e of its west neighbour, a_s of c a_n of its south neighbour): the solver reads diag,
 // east and north only. Preconditioned by the first-order Neumann series of the Jacobi splitting

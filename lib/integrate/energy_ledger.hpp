@@ -1,5 +1,5 @@
 #pragma once
-// The DEM energy ledger (ARCHITECTURE.md /history energy_*): work done on the disks and energy
+// The DEM energy ledger (docs/architecture.md /history energy_*): work done on the disks and energy
 // dissipated, J per metre of thickness, accumulated by DemSystem::advance since reset(). Together
 // with the state energies DemSystem::kinetic_energy() and DemSystem::elastic_energy() it closes:
 //

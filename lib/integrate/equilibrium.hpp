@@ -1,5 +1,5 @@
 #pragma once
-// Relaxation to static equilibrium (PHYSICS.md section 7): mean unbalanced force over mean contact
+// Relaxation to static equilibrium (docs/physics.md section 7): mean unbalanced force over mean contact
 // force below a ratio and no disk faster than a speed (but a counted share of rattlers). Used by every quasi-static stage.
 #include <functional>
 #include <string>

@@ -1,7 +1,7 @@
 #pragma once
 // Small figure machinery shared by the stages that draw (calibrate-biaxial, postprocess): CSV
 // tables, gnuplot scripts that read them, and rendering to PNG by gnuplot when it is on the PATH
-// (ARCHITECTURE.md: "figures (PNG, with the gnuplot scripts kept beside them), CSV tables").
+// (docs/architecture.md: "figures (PNG, with the gnuplot scripts kept beside them), CSV tables").
 // Everything a figure needs stays in one folder: the .csv, the .gp that reads it by its base name
 // and the .png it makes, so a user can edit a script and rerun `gnuplot name.gp` in that folder.
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-// A small RAII layer over the HDF5 1.10 C API, enough for the state files (ARCHITECTURE.md, "State
+// A small RAII layer over the HDF5 1.10 C API, enough for the state files (docs/architecture.md, "State
 // file format"). Handles close themselves; HDF5's own error printing is switched off and every
 // failure becomes an InputError with one line naming the file, the object and HDF5's reason.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// State files: the HDF5 contract between stages (ARCHITECTURE.md, "State file format (HDF5),
+// State files: the HDF5 contract between stages (docs/architecture.md, "State file format (HDF5),
 // version 1"; every dataset with its unit is in docs/state-format.md). A file holds the particles,
 // the contact history, the walls and, under /state, the engine's own bookkeeping (neighbour
 // lists, reference positions, forces of the last evaluation), so a run resumed from it continues

@@ -14,8 +14,8 @@ void declare_contact_law(ParameterSet& ps, UnbondedJiangParams& p) {
   ps.real("friction", p.friction, "-", "Inter-particle friction coefficient mu (Table 1)", 0.0, 10.0);
   ps.real("rolling_width_ratio", p.rolling_width_ratio, "-",
           "Jiang rolling width beta: B_r = beta R_bar (Table 1; 0 = no rolling resistance)", 0.0, 2.0);
-  ps.real("normal_damping_ratio", p.normal_damping_ratio, "-", "r_n in c_n = r_n 2 sqrt(m K_n) (seed Eq 5; critical-ratio dashpots)", 0.0, 1.0);
-  ps.real("shear_damping_ratio", p.shear_damping_ratio, "-", "r_s in c_s = r_s 2 sqrt(m K_s) (seed Eq 6; critical-ratio dashpots)", 0.0, 1.0);
+  ps.real("normal_damping_ratio", p.normal_damping_ratio, "-", "r_n in c_n = r_n 2 sqrt(m K_n) (study Eq 5; critical-ratio dashpots)", 0.0, 1.0);
+  ps.real("shear_damping_ratio", p.shear_damping_ratio, "-", "r_s in c_s = r_s 2 sqrt(m K_s) (study Eq 6; critical-ratio dashpots)", 0.0, 1.0);
 }
 
 void declare_shaking_dashpots(ParameterSet& ps, UnbondedJiangParams& law) {
@@ -25,7 +25,7 @@ void declare_shaking_dashpots(ParameterSet& ps, UnbondedJiangParams& law) {
   form_key = "kelvin-voigt";
   ps.choice("dashpot_form", form_key,
             "Dashpots while shaking: kelvin-voigt, c = 2 xi K/w_0 at the input frequency (damping rises with "
-            "frequency), or critical-ratio, c = r 2 sqrt(m K) with the r keys (seed Eq 5-7)",
+            "frequency), or critical-ratio, c = r 2 sqrt(m K) with the r keys (study Eq 5-7)",
             {"kelvin-voigt", "critical-ratio"})
       ->each([&law](const std::string& v) {
         law.dashpot_form = v == "critical-ratio" ? DashpotForm::critical_ratio : DashpotForm::kelvin_voigt;
@@ -68,15 +68,15 @@ void declare_integration(ParameterSet& ps, DemSettings& s) {
 }
 
 void declare_mh_bond(ParameterSet& ps, MhBondParams& mh, std::string& rate_mode) {
-  ps.real("mh_void_ratio", mh.width.void_ratio, "-", "e_2D in the hydrate area per bond (PHYSICS.md 2.2)", 0.01, 2);
+  ps.real("mh_void_ratio", mh.width.void_ratio, "-", "e_2D in the hydrate area per bond (docs/physics.md 2.2)", 0.01, 2);
   ps.real("mh_coordination", mh.width.coordination, "-", "Coordination number Z in the hydrate area per bond", 1, 12);
   ps.real("mh_width_exponent", mh.width.width_exponent, "-", "Hydrate area per bond grows as S^this (calibration)", 0.1, 10);
   ps.real("mh_max_width_ratio", mh.width.max_width_ratio, "-", "Cap of B in units of min(r_i, r_j)", 0.01, 2);
   ps.real("mh_max_gap_ratio", mh.max_gap_ratio, "d50", "Bond pairs whose gap is at most this", 0, 1);
-  ps.real("mh_a", mh.strength.a, "1/MPa", "a in xi = a sigma_w (T/T* + b) (seed Eq 2)", -1e3, 1e3);
+  ps.real("mh_a", mh.strength.a, "1/MPa", "a in xi = a sigma_w (T/T* + b) (study Eq 2)", -1e3, 1e3);
   ps.real("mh_b", mh.strength.b, "-", "b in Eq 2", -1e3, 1e3);
   ps.real("mh_reference_temperature", mh.strength.reference_temperature, "K",
-          "T* in Eq 2 (the seed prints 237 K; 273.15 K by default, docs/bonds.md)", 1, 1e4);
+          "T* in Eq 2 (the study prints 237 K; 273.15 K by default, docs/bonds.md)", 1, 1e4);
   ps.choice("mh_rate_mode", rate_mode, "Eq 2 as clamped (xi >= 0, rate in the tested range) or literal",
             {"clamped", "literal"});
   ps.real("mh_qstar_c0", mh.strength.qstar_c0, "MPa", "q*_max = (c0 + c1 sigma_w)[1 + c2 (273.15 - T)]", -1e3, 1e3);

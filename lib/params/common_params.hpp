@@ -1,5 +1,5 @@
 #pragma once
-// Parameters every DEM stage shares: the contact law of PHYSICS.md section 1 (Table 1 defaults)
+// Parameters every DEM stage shares: the contact law of docs/physics.md section 1 (Table 1 defaults)
 // and the integration settings. Declared once here, used by every tool.
 #include <string>
 
@@ -11,7 +11,7 @@ namespace mhslide {
 
 void declare_contact_law(ParameterSet& ps, UnbondedJiangParams& p);
 void declare_integration(ParameterSet& ps, DemSettings& s);
-// The shaking stage's dashpots (PHYSICS.md 13.2, docs/shaking.md): `dashpot_form` (kelvin-voigt,
+// The shaking stage's dashpots (docs/physics.md 13.2, docs/shaking.md): `dashpot_form` (kelvin-voigt,
 // the default here, or critical-ratio, the r form consolidation and deposit keep) and
 // `wave_damping_ratio` xi. Sets law.dashpot_form to the stage's default before declaring.
 void declare_shaking_dashpots(ParameterSet& ps, UnbondedJiangParams& law);
@@ -21,7 +21,7 @@ void declare_shaking_dashpots(ParameterSet& ps, UnbondedJiangParams& law);
 // form) or would make the explicit step unstable (kelvin_voigt_step_ratio above its limit: the
 // message names the time_step_factor that would do).
 void set_wave_damping_frequency(DemSystem& sys, double model_frequency);
-// The MH bond's parameters (PHYSICS.md section 2), shared by consolidate and calibrate-biaxial so
+// The MH bond's parameters (docs/physics.md section 2), shared by consolidate and calibrate-biaxial so
 // that one parameter set serves the slope and the calibration. rate_mode: "clamped" | "literal".
 void declare_mh_bond(ParameterSet& ps, MhBondParams& mh, std::string& rate_mode);
 

@@ -1,5 +1,5 @@
 #pragma once
-// Structure-of-arrays store of the disks. Disks have unit thickness (1 m, PHYSICS.md decisions):
+// Structure-of-arrays store of the disks. Disks have unit thickness (1 m, docs/physics.md decisions):
 // mass rho*pi*r^2, moment of inertia m r^2/2. Forces and energies are per metre of thickness.
 #include <cstdint>
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// Particle size distribution of the study (PHYSICS.md section 7, "PSD"): n classes over
+// Particle size distribution of the study (docs/physics.md section 7, "PSD"): n classes over
 // [d_min, d_max]; the cumulative area (mass) passing is piecewise linear, 0 at d_min, 50 % at d50,
 // 100 % at d_max. Each class is represented by its mid diameter; classes are drawn by number
 // fraction (area fraction / d^2), so the assembly's area fractions follow the curve.

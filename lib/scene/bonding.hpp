@@ -1,5 +1,5 @@
 #pragma once
-// Installing bonds on an assembly (PHYSICS.md sections 2-3, section 7 steps 3-4). A bond
+// Installing bonds on an assembly (docs/physics.md sections 2-3, section 7 steps 3-4). A bond
 // installed on a loaded contact keeps its current forces; one installed across a small gap starts
 // unloaded.
 #include <functional>

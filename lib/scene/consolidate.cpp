@@ -197,7 +197,7 @@ ConsolidateReport run_consolidate(DemSystem& sys, const SlopeGeometry& g, const 
   rep.toe_surface = surface.toe;
   rep.crest_settlement_since_carve = g.carve.crest_surface - surface.crest;  // NaN if not recorded
   rep.toe_settlement_since_carve = g.carve.toe_surface - surface.toe;
-  // slope_angle is the face wanted after the MH (1000 g) stage (PHYSICS.md 13.4).
+  // slope_angle is the face wanted after the MH (1000 g) stage (docs/physics.md 13.4).
   if (p.install_mh) {
     const double off_by = std::max(std::fabs(rep.face_angle - rep.target_face_angle),
                                    std::fabs(rep.face_angle_surface_fit - rep.target_face_angle));

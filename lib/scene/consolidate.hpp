@@ -1,5 +1,5 @@
 #pragma once
-// Steps 3 and 4 of the study (PHYSICS.md section 7): bonds installed at the contacts, gravity
+// Steps 3 and 4 of the study (docs/physics.md section 7): bonds installed at the contacts, gravity
 // ramped to a target with static buoyancy, relaxation to equilibrium.
 //   from a carve-slope state: contact bonds on every touching disk pair, then the ramp (500 g);
 //   from a consolidate state: MH bonds replace the bonds between zone-1 disks, then the ramp (1000 g).
@@ -35,7 +35,7 @@ struct ConsolidateParams {
   EquilibriumCriterion equilibrium;
   long history_interval = 500;          // steps between /history rows
   // The face after the MH (1000 g) stage is checked against /slope's slope_angle within this
-  // (degrees; a warning outside it; PHYSICS.md 13.4).
+  // (degrees; a warning outside it; docs/physics.md 13.4).
   double face_angle_tolerance = 1.5;
   // Checkpoints (docs/shaking.md, "Checkpoints and resuming"): every checkpoint_minutes of wall
   // time (0: none) and, for tests, whenever the stage's step count passes a multiple of

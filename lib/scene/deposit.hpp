@@ -1,5 +1,5 @@
 #pragma once
-// Step 1 of the study (PHYSICS.md section 7): multilayer under-compaction (UCM, Jiang, Konrad &
+// Step 1 of the study (docs/physics.md section 7): multilayer under-compaction (UCM, Jiang, Konrad &
 // Leroueil 2003) of a polydisperse disk assembly in a rectangular box under gravity. Each of n_L
 // layers holds the solid area of a final thickness H/n_L at the target void ratio e_t; it is
 // generated loose above the previous layer and pressed by a servo piston to e_i = e_t (1 + U_i),

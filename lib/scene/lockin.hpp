@@ -1,7 +1,7 @@
 #pragma once
 // Lock-in demodulation at the input frequency, window means and percentiles: the arithmetic behind
 // shake-couple's amp_A/amp_B, soil_pressure_* columns and lock-in profile (docs/shaking.md,
-// "Monitoring: A, B, lock-in, soil pore pressure"; PHYSICS.md 13.1-13.3). Pure: no DEM, no fluid,
+// "Monitoring: A, B, lock-in, soil pore pressure"; docs/physics.md 13.1-13.3). Pure: no DEM, no fluid,
 // no I/O; tests/unit/test_lockin.cpp checks it on analytic signals.
 //
 // Time is cut into windows [start + k L, start + (k + 1) L) (L: one input period, or the hold

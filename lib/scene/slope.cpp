@@ -250,7 +250,7 @@ void write_slope(hid_t file, const SlopeGeometry& g) {
   h5::write_attribute(grp, "sea_level", p.sea_level);
   h5::write_attribute(grp, "x_left", g.x_left);
   h5::write_attribute(grp, "x_right", g.x_right);
-  // How the carve anticipated the consolidation's settlement (PHYSICS.md 13.4; docs/models.md).
+  // How the carve anticipated the consolidation's settlement (docs/physics.md 13.4; docs/models.md).
   const auto& c = g.carve;
   h5::write_attribute(grp, "carve_compensation", c.compensation);
   h5::write_attribute(grp, "carve_angle", p.carved_angle());

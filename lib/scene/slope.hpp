@@ -1,5 +1,5 @@
 #pragma once
-// The slope of the study (PHYSICS.md section 7 geometry, step 2): the surface polyline, carving,
+// The slope of the study (docs/physics.md section 7 geometry, step 2): the surface polyline, carving,
 // zones and monitoring particles. Lengths are model-scale metres measured from the box base.
 #include <hdf5.h>
 
@@ -28,7 +28,7 @@ struct SlopeParams {
   double carved_angle() const { return carve_angle > 0 ? carve_angle : slope_angle; }
 };
 
-// How the carve anticipated the settlement of the consolidation stages (PHYSICS.md 13.4), as
+// How the carve anticipated the settlement of the consolidation stages (docs/physics.md 13.4), as
 // recorded in /slope; files older than carve_compensation read as "off" with nothing recorded.
 struct CarveRecord {
   bool recorded = false;              // false: a file from before carve_compensation
@@ -39,7 +39,7 @@ struct CarveRecord {
   double crest_surface = NAN, toe_surface = NAN;  // m, measured after the carve's relaxation
 };
 
-// carve_compensation = off | one-d | <degrees> (PHYSICS.md 13.4).
+// carve_compensation = off | one-d | <degrees> (docs/physics.md 13.4).
 struct CarveCompensation {
   enum class Kind { off, one_d, fixed_angle };
   Kind kind = Kind::off;
@@ -83,7 +83,7 @@ struct CarveReport {
 void box_x_range(const DemSystem& sys, const std::string& source, double& x0, double& x1);
 // Releases the unloading of the carved body: `crossings` elastic wave crossings of the box
 // (wave speed d50 sqrt(K_n/m_50)) with local damping; the uncemented face is not stable, so no
-// equilibrium criterion is applied (PHYSICS.md section 7 step 2-3). Returns the last measures.
+// equilibrium criterion is applied (docs/physics.md section 7 step 2-3). Returns the last measures.
 StepMeasures relax_carved_slope(DemSystem& sys, double crossings, double local_damping, uint64_t* steps_run = nullptr);
 
 // Removes disks above the surface, tags zones and monitors (sys must be initialized).

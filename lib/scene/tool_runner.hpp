@@ -1,5 +1,5 @@
 #pragma once
-// The frame every stage executable shares (ARCHITECTURE.md, "The stages"): --config/--section
+// The frame every stage executable shares (docs/architecture.md, "The stages"): --config/--section
 // case files, --in/--out, --threads, --help and --version (exit 0), the input's format and stage
 // checked before anything else, CLI11 parse errors and bad input -> exit 2, failures while
 // running -> exit 1, each with a one-line message naming the cause and the fix.

@@ -1,5 +1,5 @@
 #pragma once
-// Base shaking of the soil box (PHYSICS.md section 4): the rigid box translates horizontally as one
+// Base shaking of the soil box (docs/physics.md section 4): the rigid box translates horizontally as one
 // body with a prescribed, drift-free displacement. The fluid does not see the walls, so the input is
 // a wall motion (inertial frame), never a body force.
 //

@@ -1,7 +1,7 @@
 #pragma once
 // Rigid walls as line segments (box walls, pistons). A wall translates with a velocity set by its
 // driver (fixed, servo, base motion); it does not rotate. Disk-wall contacts use the same law as
-// disk-disk contacts with the disk's mass and R_bar = r_i (PHYSICS.md section 1).
+// disk-disk contacts with the disk's mass and R_bar = r_i (docs/physics.md section 1).
 #include <string>
 #include <vector>
 

@@ -38,7 +38,7 @@ const char* const kMonitoringColumns[] = {"amp_input", "amp_A", "amp_B", "soil_p
 
 TEST_CASE("shake-couple monitoring: A and B, lock-in amplitudes and soil p' once per input period, resumed bit for bit",
           "[stage]") {
-  // The study's A and B (PHYSICS.md 11): 10-disk means 100 and 200 m below the toe (model 0.1, 0.2 m at N = 1000).
+  // The study's A and B (docs/physics.md 11): 10-disk means 100 and 200 m below the toe (model 0.1, 0.2 m at N = 1000).
   const SlopeParams defaults;
   CHECK(defaults.monitor_count == 10);
   CHECK(defaults.monitor_a_depth * 1000 == Approx(100.0));

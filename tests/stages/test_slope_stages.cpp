@@ -68,7 +68,7 @@ TEST_CASE("consolidate: MH bonds join zone-1 disks, contact bonds elsewhere, 100
   CHECK(counts.contact_bonds[0] > 0);
   double vmax = 0;
   for (std::size_t i = 0; i < sys.particles.size(); ++i) vmax = std::max(vmax, std::hypot(sys.particles.vx[i], sys.particles.vy[i]));
-  CHECK(vmax < 1e-4);  // the equilibrium criterion of PHYSICS.md 7 step 3
+  CHECK(vmax < 1e-4);  // the equilibrium criterion of docs/physics.md 7 step 3
   const SlopeGeometry g = read_slope((dir / "consolidate.h5").string());
   CHECK(std::fabs(measure_face_angle(sys.particles, g) - 45.0) < 3.0);
   REQUIRE(f.provenance.size() == 4);

@@ -1,4 +1,4 @@
-// Base shaking (PHYSICS.md section 4): the study's ramped sine and an acceleration record, both
+// Base shaking (docs/physics.md section 4): the study's ramped sine and an acceleration record, both
 // drift-free, with consistent displacement, velocity and acceleration.
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -28,7 +28,7 @@ TEST_CASE("the study's input: 3 kHz model, 0.5 N g peak, 15 ms, 13.8 um, no drif
     peak_disp = std::max(peak_disp, std::fabs(m.displacement(t)));
   }
   CHECK(peak_acc == Approx(0.5 * g * N).epsilon(1e-6));
-  CHECK(peak_disp == Approx(0.5 * g * N / (w * w)).epsilon(1e-4));  // 13.8 um (PHYSICS.md 4)
+  CHECK(peak_disp == Approx(0.5 * g * N / (w * w)).epsilon(1e-4));  // 13.8 um (docs/physics.md 4)
   CHECK(peak_disp == Approx(13.8e-6).epsilon(0.01));
   // At rest at the start and from the end on: drift-free.
   CHECK(m.displacement(0.0) == 0.0);

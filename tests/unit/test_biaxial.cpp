@@ -1,5 +1,5 @@
-// Unit tests of the biaxial calibration's arithmetic (lib/scene/biaxial.hpp; PHYSICS.md section 8,
-// seed Eq 11-12): the shoelace area, E_d and lambda_d on loops whose values are worked out by
+// Unit tests of the biaxial calibration's arithmetic (lib/scene/biaxial.hpp; docs/physics.md section 8,
+// study Eq 11-12): the shoelace area, E_d and lambda_d on loops whose values are worked out by
 // hand, the saturation list and group names, and the two stress measures (wall reactions and the
 // Love-Weber average) on a small static assembly where both are exact.
 #include <catch2/catch.hpp>

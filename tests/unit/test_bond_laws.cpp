@@ -1,10 +1,10 @@
-// Unit tests of the bond laws of lib/contact/ (PHYSICS.md sections 2 and 3): the MH bond width
+// Unit tests of the bond laws of lib/contact/ (docs/physics.md sections 2 and 3): the MH bond width
 // from saturation (2.2), the MH strength of Eq 1-2 in both rate modes (2.3), the temperature of
 // Eq 10, the strength mapping and envelope (2.4), the contact bond (3) and the hand-over of a
 // broken bond to the unbonded law (2.5); last, one engine contract: a frozen-history force
 // evaluation leaves the bonds alone. Apart from that case no integrator is involved. Every
 // expected number is worked out by hand in the comments beside it (from the formulas of
-// PHYSICS.md, not from the code), so most tolerances are round-off or a hand value's rounding.
+// docs/physics.md, not from the code), so most tolerances are round-off or a hand value's rounding.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -246,7 +246,7 @@ TEST_CASE("MH strength Eq 1-2: q*_max placeholder, xi, q_max in the clamped defa
     CHECK(mh_rate_coefficient(printed_clamped, 263.15, 10e6) == 0.0);
     CHECK(mh_strength(printed_clamped, 263.15, 10e6, 10.0) == Approx(6.75e6).margin(pa));
   }
-  SECTION("PHYSICS.md 2.3 quotes: about 3.7 MPa at 283 K and 12 MPa, xi about -1.6 MPa/decade literal") {
+  SECTION("docs/physics.md 2.3 quotes: about 3.7 MPa at 283 K and 12 MPa, xi about -1.6 MPa/decade literal") {
     // (2 + 3.6)(1 + 0.035 (273.15 - 283)) = 5.6 * 0.65525 = 3.6694 MPa.
     CHECK(mh_reference_strength(clamped, 283.0, 12e6) == Approx(3.6694e6).margin(pa));
     CHECK(mh_reference_strength(clamped, 283.0, 12e6) == Approx(3.7e6).margin(0.05e6));  // "about 3.7"
@@ -278,7 +278,7 @@ TEST_CASE("mh_bond_width: B = 4.1, 4.4, 4.8, 5.2 mm for S = 25-50 % (d50 disks, 
   //   S = 0.40: A_b = 2.449688e-6 -> B = 4.816060 mm
   //   S = 0.50: A_b = 3.062110e-6 -> B = 5.187943 mm
   const double sat[4] = {0.25, 0.30, 0.40, 0.50};
-  const double quoted[4] = {4.1e-3, 4.4e-3, 4.8e-3, 5.2e-3};      // PHYSICS.md 2.2
+  const double quoted[4] = {4.1e-3, 4.4e-3, 4.8e-3, 5.2e-3};      // docs/physics.md 2.2
   const double hand_b[4] = {4.117673e-3, 4.375681e-3, 4.816060e-3, 5.187943e-3};
   for (int k = 0; k < 4; ++k) {
     const double B = mh_bond_width(p, sat[k], area, r, r, 0.0);

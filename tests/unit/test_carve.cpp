@@ -93,7 +93,7 @@ TEST_CASE("carving leaves a 45-degree face and a zone 1 at the layer's depth", "
   CHECK(rep.monitor_ids[3].size() == 1);
 }
 
-// PHYSICS.md 13.4 by hand, for the paper slope (crest column 2.2 m, toe column 1.6 m above the
+// docs/physics.md 13.4 by hand, for the paper slope (crest column 2.2 m, toe column 1.6 m above the
 // base) at e_2D = 0.27 (n = 0.27/1.27 = 0.212598), 1000 g, M = 2.7e8 Pa:
 //   gamma' = (2600 - 1000)(1 - 0.212598) 9810 = 1600 x 0.787402 x 9810 = 1.235906e7 N/m^3
 //   ds     = 1.235906e7 (2.2^2 - 1.6^2) / (2 x 2.7e8) = 1.235906e7 x 2.28 / 5.4e8 = 0.0521827 m

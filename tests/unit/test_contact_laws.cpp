@@ -1,4 +1,4 @@
-// Unit tests of the pure contact-law functions of lib/contact/ (PHYSICS.md section 1 and the
+// Unit tests of the pure contact-law functions of lib/contact/ (docs/physics.md section 1 and the
 // benchmark's linear_peer law). No integrator is involved: every expected number is computed by
 // hand from the formulas, so the only tolerance is floating-point round-off (relative 1e-12),
 // except where a quoted rounded number (K_m = 180 N m/rad) is checked.
@@ -111,7 +111,7 @@ TEST_CASE("Jiang rolling: K_m = K_n (beta R_bar)^2/12 = 180 N m/rad for d50, cap
   const JiangRollingParams p{6e8, 0.5};
   const double Rbar = 0.0038;  // d50 = 7.6 mm, equal disks: R_bar = 2 r r/(2 r) = r
   const double km = jiang_rolling_stiffness(p, Rbar);
-  // PHYSICS.md quotes the rounded 180 N m/rad; the exact value is 180.5, so 1 % covers the rounding.
+  // docs/physics.md quotes the rounded 180 N m/rad; the exact value is 180.5, so 1 % covers the rounding.
   CHECK(km == Approx(180.0).epsilon(0.01));
   CHECK(km == exact(6e8 * std::pow(0.5 * 0.0038, 2) / 12.0));
   CHECK(jiang_rolling_cap(p, Rbar, 1000.0) == exact(1000.0 * 0.5 * 0.0038 / 6.0));

@@ -1,4 +1,4 @@
-// Unit tests of the fluid-coupling laws (PHYSICS.md sections 5 and 6, docs/fluid.md): the drag
+// Unit tests of the fluid-coupling laws (docs/physics.md sections 5 and 6, docs/fluid.md): the drag
 // laws (Ergun, Wen-Yu with its Stokes limit, their continuity at eps = 0.8, Di Felice), the Magnus
 // lift (direction, C_M = 0.26 Gamma^0.45 with d the diameter, cut-off), and the Xu-Yu 2D -> 3D
 // porosity mapping. Every expected number is a hand value (arithmetic shown), not a call of the
@@ -33,7 +33,7 @@ TEST_CASE("Ergun drag at eps <= 0.8 against hand values", "[unit]") {
   CHECK(drag_ergun_wen_yu(f, 0.4, 7.6e-3, 0.05) == Approx(15408.587257617728).epsilon(1e-12));
   // The Darcy (w -> 0) limit: k = 150 (1 - eps) mu/(eps d^2), which gives the permeability
   // kappa = eps^3 d^2/(150 (1 - eps)^2) of docs/fluid.md: at eps = 0.401, d = 7.6 mm, 1 g,
-  // K = kappa rho g/mu = 0.68 m/s (PHYSICS.md section 6 consistency check).
+  // K = kappa rho g/mu = 0.68 m/s (docs/physics.md section 6 consistency check).
   const double eps = 0.401, d = 7.6e-3;
   const double k0 = drag_ergun_wen_yu(f, eps, d, 0.0);
   CHECK(k0 == Approx(150.0 * (1 - eps) * 1e-3 / (eps * d * d)).epsilon(1e-12));
@@ -71,7 +71,7 @@ TEST_CASE("Wen-Yu drag: Stokes limit 18 mu eps^-2.65/d^2, intermediate and Newto
 }
 
 TEST_CASE("Ergun / Wen-Yu continuity at eps = 0.8 (reported, not required equal)", "[unit]") {
-  // The Gidaspow switch is discontinuous in eps (a known property of the combination, PHYSICS.md 6);
+  // The Gidaspow switch is discontinuous in eps (a known property of the combination, docs/physics.md 6);
   // the code must take Ergun at exactly 0.8 and Wen-Yu just above. Hand values at d = 1 mm:
   //   w = 1 mm/s: Ergun k = 39250, Wen-Yu k = 36699 (ratio 0.935);
   //   w = 0.1 m/s: Ergun k = 212500, Wen-Yu k = 131507 (ratio 0.619).
@@ -153,7 +153,7 @@ TEST_CASE("Xu-Yu porosity mapping: hexagonal 2D packing to fcc, e_2D = 0.27 to e
   const double hex2 = kPi / (2.0 * std::sqrt(3.0)), fcc = kPi / (3.0 * std::sqrt(2.0));
   const double solid3 = 1.0 - porosity_3d_from_2d(1.0 - hex2);
   CHECK(solid3 == Approx(0.7405).margin(5e-5));
-  // Tolerance 1e-4 relative: PHYSICS.md gives the coefficient as 0.8574 (4 digits).
+  // Tolerance 1e-4 relative: docs/physics.md gives the coefficient as 0.8574 (4 digits).
   CHECK(solid3 == Approx(fcc).epsilon(1e-4));
   const double exact_coefficient = 2.0 / std::sqrt(kPi * std::sqrt(3.0));
   WARN("Xu-Yu: hexagonal 0.9069 -> 3D solid " << solid3 << " (fcc " << fcc << "); coefficient in code "
@@ -164,7 +164,7 @@ TEST_CASE("Xu-Yu porosity mapping: hexagonal 2D packing to fcc, e_2D = 0.27 to e
   CHECK(eps2 == Approx(0.2126).margin(1e-4));
   CHECK(porosity_3d_from_2d(eps2) == Approx(0.401).margin(5e-4));
   CHECK(porosity_3d_from_2d(eps2) == Approx(0.4009415972711766).epsilon(1e-4));
-  // Limits: no solid -> 1; full solid -> 1 - 0.857 (the floor of PHYSICS.md 5, 0.25, sits above it).
+  // Limits: no solid -> 1; full solid -> 1 - 0.857 (the floor of docs/physics.md 5, 0.25, sits above it).
   CHECK(porosity_3d_from_2d(1.0) == 1.0);
   CHECK(porosity_3d_from_2d(0.0) == Approx(1.0 - exact_coefficient).margin(1e-4));
   // Monotone: a denser 2D packing is a denser 3D one.

@@ -1,4 +1,4 @@
-// Unit tests of the Kelvin-Voigt dashpots of a stated wave damping ratio (PHYSICS.md 13.2,
+// Unit tests of the Kelvin-Voigt dashpots of a stated wave damping ratio (docs/physics.md 13.2,
 // lib/contact/viscous_dashpot.hpp) and of the shake-couple options that set them
 // (lib/params/common_params.cpp). Every expected number is computed by hand from c = 2 xi K / w_0,
 // so the only tolerance is round-off (relative 1e-12), except quoted rounded numbers.
@@ -67,7 +67,7 @@ TEST_CASE("Kelvin-Voigt dashpots: the damping ratio rises in proportion to frequ
   CHECK(kelvin_voigt_damping_at(p, 0.1 * kW0) == exact(0.001));
 }
 
-TEST_CASE("critical-ratio dashpots are the seed's Eq 5-7 whatever xi and w_0 hold", "[unit]") {
+TEST_CASE("critical-ratio dashpots are the study's Eq 5-7 whatever xi and w_0 hold", "[unit]") {
   const double m = 0.0590, Kn = 6e8, Ks = 4e8, beta = 0.5, Rbar = 0.0038;
   DashpotParams p;  // critical_ratio by default
   p.normal_damping_ratio = 0.1;

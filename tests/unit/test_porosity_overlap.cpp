@@ -1,4 +1,4 @@
-// Exact disk-cell overlap areas of the porosity mapping (PHYSICS.md section 5).
+// Exact disk-cell overlap areas of the porosity mapping (docs/physics.md section 5).
 #include <catch2/catch.hpp>
 #include <cmath>
 

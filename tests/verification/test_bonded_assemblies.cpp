@@ -1,4 +1,4 @@
-// Verification of bonded assemblies in the DEM engine (PHYSICS.md sections 2-3, 2.5): a contact-
+// Verification of bonded assemblies in the DEM engine (docs/physics.md sections 2-3, 2.5): a contact-
 // bonded pair in tension and in shear against the closed-form two-body solution, a cantilevered
 // strip held by MH bonds against the static deflection of a chain of rotational springs (and the
 // same strip unbonded or with point contact bonds, which cannot hold it), and two cascades of

@@ -1,4 +1,4 @@
-// Verification of the DEM integrator with the unbonded contact law (PHYSICS.md section 1) against
+// Verification of the DEM integrator with the unbonded contact law (docs/physics.md section 1) against
 // closed-form mechanics and a high-accuracy ODE reference (SUNDIALS CVODE): binary collisions,
 // the clipped linear dashpot, oblique sliding impact, rolling resistance on a floor and on an
 // incline, the static force balance of a settled deposit, and the critical time step.
@@ -52,7 +52,7 @@ std::size_t index_of(const DemSystem& s, uint64_t id) {
   throw std::logic_error("particle id not found");
 }
 
-// Critical step by hand (PHYSICS.md section 1): sqrt(m_min / max(K_n/s_p, 3 K_s)).
+// Critical step by hand (docs/physics.md section 1): sqrt(m_min / max(K_n/s_p, 3 K_s)).
 double dt_crit_by_hand(double m_min, const UnbondedJiangParams& p) {
   return std::sqrt(m_min / std::max(p.normal_stiffness / p.plastic_ratio, 3.0 * p.shear_stiffness));
 }

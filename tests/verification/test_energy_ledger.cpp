@@ -266,7 +266,7 @@ TEST_CASE("energy ledger: box shaken horizontally, work of the walls", "[verific
   sys.advance(5000);  // let the disks fall and pile up first (ledger off)
   double k0 = 0, e0 = 0;
   start_ledger(sys, k0, e0);
-  // PHYSICS.md section 4 at model scale: f = 3000 Hz, A = 0.5 g x 1000; x_w = -(A/w^2) sin(w t),
+  // docs/physics.md section 4 at model scale: f = 3000 Hz, A = 0.5 g x 1000; x_w = -(A/w^2) sin(w t),
   // velocity -(A/w) cos(w t) taken at the middle of each step (the drift's velocity).
   const double f = 3000.0, A = 0.5 * kG1000, w = 2.0 * kPi * f;
   const double t0 = sys.time;

@@ -1,4 +1,4 @@
-// Verification of the pore fluid and its coupling to the disks (PHYSICS.md sections 5, 6 and 9;
+// Verification of the pore fluid and its coupling to the disks (docs/physics.md sections 5, 6 and 9;
 // docs/fluid.md; issue 5): hydrostatic rest (fixed disks, and the free disks of the tiny
 // consolidated slope), single-particle settling against the drag law's terminal velocity at
 // particle Reynolds numbers near 0.1, 10 and 1000, the study's ejection test against a SUNDIALS
@@ -150,7 +150,7 @@ std::unique_ptr<FixedBlockAtRest> fixed_block_at_rest(FluidModel model, FluidReg
 // =============================================================================================
 TEST_CASE("hydrostatic rest (a): a fixed packed block under the fluid at 1000 g stays at rest", "[verification]") {
   const OneOmpThread one_thread;
-  // PHYSICS.md 5 step 0: the fluid is solved for the excess pressure over its own compressible
+  // docs/physics.md 5 step 0: the fluid is solved for the excess pressure over its own compressible
   // hydrostatic profile, so a fluid at rest around fixed disks must stay exactly at rest whatever
   // the porosity field (a wrong eps grad p or a density/profile mismatch would drive a flow).
   const auto run = fixed_block_at_rest(FluidModel::A);
@@ -164,7 +164,7 @@ TEST_CASE("hydrostatic rest (a): a fixed packed block under the fluid at 1000 g 
   CHECK(max_speed < 1e-9);  // issue 5 bounds
   CHECK(max_p < 1.0);
   // The force on each disk is its buoyancy, the pressure-gradient force -V_s grad p scaled to the disk:
-  // V_disk rho_h(y) g upward (exact: PHYSICS.md 6, "buoyancy is exact either way"). 1e-9 relative leaves
+  // V_disk rho_h(y) g upward (exact: docs/physics.md 6, "buoyancy is exact either way"). 1e-9 relative leaves
   // room for the round-off of the excess pressure only.
   double worst = 0;
   for (std::size_t i = 0; i < sys.particles.size(); ++i) {
@@ -246,7 +246,7 @@ SlopeRun run_tiny_slope(const std::string& path, bool fluid_on, FluidRegime regi
 TEST_CASE("hydrostatic rest (b): the tiny consolidated slope's free disks under the fluid at 1000 g", "[verification]") {
   const OneOmpThread one_thread;
   // run_coupled on the shared tiny slope (about 1,100 disks, 1000 g, MH bonds) for 0.01 s of model
-  // time with the fluid on, and the same run with the fluid off (static buoyancy on, PHYSICS.md 7).
+  // time with the fluid on, and the same run with the fluid off (static buoyancy on, docs/physics.md 7).
   const std::string path = (mhslide::testing::tiny_slope_dir() / "consolidate.h5").string();
   const SlopeRun on = run_tiny_slope(path, true);
   const SlopeRun off = run_tiny_slope(path, false);
@@ -776,7 +776,7 @@ Seepage seepage_test(const ParticleStore& bed, double Lx, double Ly, long nx, lo
     const double d = 2 * r;
     sd += d; sd2 += d * d; sd3 += d * d * d;
     dia.push_back(d);
-    // Heave (PHYSICS.md 6): the upward seepage force on the disks (drag and, in Model A, the
+    // Heave (docs/physics.md 6): the upward seepage force on the disks (drag and, in Model A, the
     // excess-pressure gradient; the hydrostatic buoyancy removed). With the sphere_to_disk mapping a
     // bed of equal disks gets V_disk rho g i/(1 - eps_3D) per disk in both models (Model A: the drag
     // eps/(1 - eps_3D) of it, the pressure force the rest; Model B: the drag over eps, all of it),
@@ -1056,7 +1056,7 @@ TEST_CASE("force balance: particle forces vs the reaction on the fluid for both 
   const OneOmpThread one_thread;
   // A square lattice of equal disks, 4 x 4 per cell (cells of 4 d, every disk inside one cell: the
   // cell's 2D solid fraction is exactly pi/4), with scattered velocities and spins in a uniform flow
-  // (u, v) = (0.3, -0.1) m/s. Per cell the reaction of drag and Magnus (Model A, PHYSICS.md 6) is
+  // (u, v) = (0.3, -0.1) m/s. Per cell the reaction of drag and Magnus (Model A, docs/physics.md 6) is
   //   drag:   integral beta (vbar - u) dV = beta_c (vbar_c - u) V_cell,   Magnus: -f_extra_c V_cell.
   // conservative: the disk receives the sphere force and the fluid exactly its negative (1e-6).
   // sphere_to_disk (default): the disk receives m_disk/m_sphere = 3/(2d) times the sphere force, the
@@ -1140,7 +1140,7 @@ TEST_CASE("force balance: particle forces vs the reaction on the fluid for both 
 }
 
 // =============================================================================================
-// Model B (PHYSICS.md 5, docs/fluid.md "Model B"): -grad p in the fluid; the disks get the Model A
+// Model B (docs/physics.md 5, docs/fluid.md "Model B"): -grad p in the fluid; the disks get the Model A
 // drag over eps and the Archimedes force -V_s grad p_h; the reaction is all of it.
 TEST_CASE("Model B hydrostatic rest: a fixed packed block under the fluid at 1000 g stays at rest", "[verification][modelB]") {
   const OneOmpThread one_thread;

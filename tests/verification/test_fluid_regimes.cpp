@@ -841,7 +841,7 @@ TEST_CASE("consolidation: a column with an impervious bottom against Terzaghi's 
   //
   // The model's consolidation coefficient. The drained water's Darcy flux relative to the skeleton
   // is q = -(eps^2/beta) grad p' (the mobility k/gamma_w), its storage eps/K_f. The 2D disks read as
-  // spheres (PHYSICS.md 5) change two factors of Biot's theory: the disks receive pressure and drag
+  // spheres (docs/physics.md 5) change two factors of Biot's theory: the disks receive pressure and drag
   // forces of a_f grad p' per volume with a_f = phi_2D/phi_3D (1.316 here: the sphere_to_disk
   // mapping, test "force balance"), and a skeleton strain e changes the fluid's volume by a_s e with
   // a_s = 1 + phi_3D/2 (1.30: eps_3D = 1 - 0.857 (1 - eps_2D)^1.5 changes 1.5 phi_3D/phi_2D times as

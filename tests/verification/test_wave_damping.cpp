@@ -1,4 +1,4 @@
-// Wave damping is measured, not assumed (PHYSICS.md 13.2, issue 13 item 2, docs/shaking.md).
+// Wave damping is measured, not assumed (docs/physics.md 13.2, issue 13 item 2, docs/shaking.md).
 //
 // 1. A layer of disks at 1000 g, fluid off, in the study's box (floor and side walls moving as one
 //    rigid body, lib/walls/base_motion), whose fundamental shear mode (a quarter wavelength over its
@@ -12,7 +12,7 @@
 //    dashpots' part (measured - floor) must be within 20 % of the set xi (a Kelvin-Voigt mode at w
 //    has xi w/w_0: the layer is tuned to within 10 % of 3 kHz, and w/w_0 is reported). The same
 //    with every contact MH-bonded checks the bond dashpots (their own floor measured too), and the
-//    seed's r = 0.1 and the floor at 10 and 100 times the input (slip and hysteresis growing with
+//    study's r = 0.1 and the floor at 10 and 100 times the input (slip and hysteresis growing with
 //    strain) are reported.
 // 2. A rigid side wall's reflection of a pulse: a compression pulse (a 3 kHz half-sine of the left
 //    wall) runs along a confined hexagonal lattice of d50 disks to the right wall (Table 1 law, its
