@@ -45,7 +45,7 @@ struct DemSettings {
   double domain_x0 = 0, domain_x1 = 0, domain_y0 = 0, domain_y1 = 0;
 };
 
-// Static buoyancy (PHYSICS.md section 7 step 3): an upward force V_disk rho_h(y) |g| on every
+// Static buoyancy (docs/physics.md section 7 step 3): an upward force V_disk rho_h(y) |g| on every
 // disk below the sea level, with rho_h the fluid's own compressible hydrostatic density,
 // 1/rho_h = 1/rho_top - |g| (sea_level - y)/K_f for rho = rho_ref exp((p - p_ref)/K_f).
 struct StaticBuoyancy {

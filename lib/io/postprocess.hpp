@@ -1,8 +1,8 @@
 #pragma once
-// postprocess (ARCHITECTURE.md, "The stages"; docs/postprocess.md): figures (PNG or SVG, each with
+// postprocess (docs/architecture.md, "The stages"; docs/postprocess.md): figures (PNG or SVG, each with
 // its gnuplot script and CSV data beside it), CSV tables and an XDMF time series of the frames,
 // from any mhslide state file. Whatever the file holds is drawn; whatever it lacks is skipped with
-// a one-line note. The figures follow the seed study's numbering (PHYSICS.md section 11):
+// a one-line note. The figures follow the study's numbering (docs/physics.md section 11):
 //   Fig 8   input acceleration and accelerations at A and B (g), displacements of C and D (m);
 //   seismic the lock-in amplification amp_A, amp_B and the soil's one-period p' (docs/shaking.md);
 //   lock-in profile: amplitude over the input's below the toe over the hold cycles, with the 1-D
@@ -23,7 +23,7 @@
 
 namespace mhslide::post {
 
-// Model -> prototype (PHYSICS.md section 9: length 1/N, dynamic time 1/N, acceleration N).
+// Model -> prototype (docs/physics.md section 9: length 1/N, dynamic time 1/N, acceleration N).
 struct Scale {
   double N = 1.0;                       // the file's scale_N
   static constexpr double g = 9.81;     // accelerations are shown in units of g
@@ -134,7 +134,7 @@ void fig08_accelerations(const History& h, const Scale& s, Output& out);
 void fig08_displacements(const History& h, const Scale& s, Output& out);
 // amp_A and amp_B; the soil's one-period p' percentiles and 3 Hz amplitude (kPa).
 void seismic_monitoring(const History& h, const Scale& s, Output& out);
-// The 1-D reference of the lock-in profile (PHYSICS.md 13.2): the amplitude over the input's of a
+// The 1-D reference of the lock-in profile (docs/physics.md 13.2): the amplitude over the input's of a
 // wave that crosses a column of height H once, damped by e^(-xi k H), doubled at the free surface:
 // 2 e^(-xi k H)|cos kz|, k = 2 pi f / V_s (prototype f, z, H).
 double one_d_amplification(double depth, double column_height, double frequency, double shear_speed, double damping_ratio);

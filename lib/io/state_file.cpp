@@ -17,6 +17,7 @@
 #include "core/error.hpp"
 #include "core/progress.hpp"
 #include "io/hdf5.hpp"
+#include "particles/overlap_check.hpp"
 
 namespace mhslide {
 
@@ -474,49 +475,15 @@ std::vector<ProvenanceEntry> read_provenance(hid_t f) {
 
 // Two disks overlapping by more than half the smaller radius: no stage leaves that (a stage warns
 // from 0.1 on; the paper's worst shaken state reached 0.29), a damaged or hand-edited file does, and
-// the contact law would fling the pair apart at tens of m/s (issue 17: 140 m/s, exit 0). Found with
-// a sorted cell list of side 2 r_max (O(n log n)).
+// the contact law would fling the pair apart at tens of m/s (issue 17: 140 m/s, exit 0).
 constexpr double kMaxStoredOverlap = 0.5;  // of the smaller radius
 void refuse_deep_overlaps(const ParticleStore& p, const std::string& path) {
-  const std::size_t n = p.size();
-  if (n < 2) return;
-  double r_max = 0, x_min = p.x[0], y_min = p.y[0];
-  for (std::size_t i = 0; i < n; ++i) {
-    r_max = std::max(r_max, p.radius[i]);
-    x_min = std::min(x_min, p.x[i]);
-    y_min = std::min(y_min, p.y[i]);
-  }
-  const double h = 2 * r_max;
-  const auto cell_of = [&](std::size_t i) {
-    return std::pair<int64_t, int64_t>{static_cast<int64_t>(std::floor((p.x[i] - x_min) / h)),
-                                       static_cast<int64_t>(std::floor((p.y[i] - y_min) / h))};
-  };
-  std::vector<std::pair<std::pair<int64_t, int64_t>, uint32_t>> keyed(n);
-  for (std::size_t i = 0; i < n; ++i) keyed[i] = {cell_of(i), static_cast<uint32_t>(i)};
-  std::sort(keyed.begin(), keyed.end());
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto [cx, cy] = cell_of(i);
-    for (int64_t ox = -1; ox <= 1; ++ox)
-      for (int64_t oy = -1; oy <= 1; ++oy) {
-        const std::pair<int64_t, int64_t> key{cx + ox, cy + oy};
-        auto it = std::lower_bound(keyed.begin(), keyed.end(), std::make_pair(key, uint32_t{0}));
-        for (; it != keyed.end() && it->first == key; ++it) {
-          const std::size_t j = it->second;
-          if (j <= i) continue;
-          const double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i], rs = p.radius[i] + p.radius[j];
-          const double d2 = dx * dx + dy * dy;
-          if (d2 >= rs * rs) continue;
-          const double overlap = rs - std::sqrt(d2), r_small = std::min(p.radius[i], p.radius[j]);
-          if (overlap > kMaxStoredOverlap * r_small) {
-            char what[160];
-            std::snprintf(what, sizeof what, " overlap by %.3g of the smaller radius (more than %.2g)", overlap / r_small,
-                          kMaxStoredOverlap);
-            throw InputError(path + ": disks id " + std::to_string(p.id[i]) + " and " + std::to_string(p.id[j]) + what +
-                             " (the file is damaged or hand-made; rerun the stage that wrote it)");
-          }
-        }
-      }
-  }
+  const DeepOverlap d = find_deep_overlap(p, kMaxStoredOverlap);
+  if (!d.found) return;
+  char what[160];
+  std::snprintf(what, sizeof what, " overlap by %.3g of the smaller radius (more than %.2g)", d.ratio, kMaxStoredOverlap);
+  throw InputError(path + ": disks id " + std::to_string(p.id[d.i]) + " and " + std::to_string(p.id[d.j]) + what +
+                   " (the file is damaged or hand-made; rerun the stage that wrote it)");
 }
 
 void read_particles(hid_t f, const std::string& path, ParticleStore& p) {

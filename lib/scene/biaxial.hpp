@@ -1,7 +1,7 @@
 #pragma once
-// Biaxial calibration of the MH bond (PHYSICS.md section 8; seed Fig 12, Eq 11-12; docs/biaxial.md).
+// Biaxial calibration of the MH bond (docs/physics.md section 8; seed Fig 12, Eq 11-12; docs/biaxial.md).
 //
-// One rectangular specimen (UCM deposition without gravity, PHYSICS.md section 7 step 1) between
+// One rectangular specimen (UCM deposition without gravity, docs/physics.md section 7 step 1) between
 // four frictionless rigid walls is consolidated isotropically by servo walls to the bonding stress.
 // For every MH saturation S a copy of it gets MH bonds on all its disk-disk contacts (S = 0: none),
 // is consolidated to sigma'_3 and then tested twice, each test on its own copy:
@@ -9,7 +9,7 @@
 //   undrained cyclic: constant area (the 2D undrained condition, the lateral walls follow
 //     W = A_0/H), deviator q(t) = q_0 + q_a sin(2 pi t/T) by an axial servo, in a compressed
 //     period T; Delta u = sigma'_3,0 - sigma'_3; per cycle E_d (Eq 11) and lambda_d (Eq 12).
-// Servo walls: v = G (sigma_meas - sigma_target) outward, G = alpha L/(K_n N_c dt) (PHYSICS.md 8),
+// Servo walls: v = G (sigma_meas - sigma_target) outward, G = alpha L/(K_n N_c dt) (docs/physics.md 8),
 // plus an integral term (the wall's steady velocity in a test), capped at a speed.
 // Stresses are measured from the wall reactions and, independently, by the Love-Weber average of
 // the contact forces; both are averaged over each sampling interval.
@@ -25,7 +25,7 @@
 
 namespace mhslide {
 
-// ---- Loop measures (seed Eq 11-12, PHYSICS.md section 8) ---------------------------------------
+// ---- Loop measures (study Eq 11-12, docs/physics.md section 8) ---------------------------------------
 // |signed area| of the closed polygon (x_k, y_k) (the last vertex joins the first): the shoelace
 // formula A = |sum_k (x_k y_{k+1} - x_{k+1} y_k)| / 2.
 double shoelace_area(const std::vector<double>& x, const std::vector<double>& y);
@@ -43,7 +43,7 @@ LoopMeasures loop_measures(const std::vector<double>& eps, const std::vector<dou
 
 // ---- Parameters -------------------------------------------------------------------------------
 struct BiaxialSpecimenParams {
-  double width = 0.25;   // m (PHYSICS.md 8: 0.25 x 0.5 m)
+  double width = 0.25;   // m (docs/physics.md 8: 0.25 x 0.5 m)
   double height = 0.5;   // m
   SizeDistribution psd;  // the study's PSD (6-9 mm, d50 7.6 mm)
   double density = 2600.0;
@@ -55,7 +55,7 @@ struct BiaxialSpecimenParams {
 };
 
 struct ServoParams {
-  double alpha = 0.5;            // PHYSICS.md 8 [R: PFC practice]
+  double alpha = 0.5;            // docs/physics.md 8 [R: PFC practice]
   double integral_steps = 400;   // integral time of the servo in steps (0: proportional only)
   double max_speed = 1.0;        // m/s, cap of a wall's speed
   long contact_count_interval = 20;  // steps between recounts of the wall contacts N_c

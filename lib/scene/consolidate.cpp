@@ -10,6 +10,8 @@
 #include "core/error.hpp"
 #include "core/progress.hpp"
 #include "io/hdf5.hpp"
+#include "io/state_file.hpp"
+#include "scene/tool_runner.hpp"
 
 namespace mhslide {
 
@@ -326,6 +328,57 @@ ConsolidateCheckpoint read_consolidate_checkpoint(const std::string& path) {
   r.before.mh_bonds[0] = before[2];
   r.before.mh_bonds[1] = before[3];
   return c;
+}
+
+void resume_consolidate(const std::string& checkpoint_path, const std::string& fingerprint, long threads,
+                        const DemSettings& settings, DemSystem& sys, SlopeGeometry& g, ConsolidateCheckpoint& restored) {
+  sys = DemSystem{};
+  sys.settings = settings;
+  StateFile cf = read_state(checkpoint_path, sys, {"consolidate-checkpoint"});
+  restored = read_consolidate_checkpoint(checkpoint_path);  // refuses a file without a complete /checkpoint
+  check_checkpoint_stamp(h5::open_group(h5::open_file(checkpoint_path), "/checkpoint"), checkpoint_path, fingerprint,
+                         static_cast<uint64_t>(threads));
+  g = read_slope(checkpoint_path);
+  // The time step of the run so far (a fresh run sets it before the bonds stiffen the assembly).
+  if (cf.dt > 0) sys.settings.time_step = cf.dt;
+  log_info("consolidate: resuming from " + checkpoint_path);
+}
+
+void write_consolidate_checkpoint_file(const std::string& checkpoint_path, const DemSystem& sys, const SlopeGeometry& g,
+                                       const ConsolidateCheckpoint& c, double scale_N,
+                                       const std::vector<ProvenanceEntry>& provenance, const std::string& fingerprint,
+                                       long threads) {
+  StateHeader h{"consolidate-checkpoint", sys.time, norm(sys.gravity), scale_N};
+  write_state(checkpoint_path, sys, h, provenance, [&](hid_t f) {
+    write_slope(f, g);
+    write_consolidate_checkpoint(f, c);
+    auto cg = h5::open_group(f, "/checkpoint");
+    stamp_checkpoint(cg, fingerprint, static_cast<uint64_t>(threads));
+  });
+  log_info(std::string("consolidate: checkpoint in the ") + (c.phase == ConsolidateCheckpoint::ramp ? "ramp" : "relaxation") +
+           " after " + std::to_string(c.steps_done) + " steps (" + checkpoint_path + ")");
+}
+
+void print_consolidate_report(const DemSystem& sys, const ConsolidateReport& rep, const ConsolidateParams& p, double saturation_percent) {
+  if (const double overlap = sys.max_overlap_ratio(); overlap > 0.1) {
+    char line[200];
+    std::snprintf(line, sizeof line, "largest overlap %.3g of the smaller radius (above 0.1) at %.4g m/s^2: the contacts are "
+                  "too soft for this gravity; raise normal_stiffness", overlap, p.target_gravity);
+    log_warning(line);
+  }
+  std::fprintf(stderr,
+               "consolidate: gravity %.4g m/s^2 reached in %ld steps; crest settlement %.4g m, mean %.4g m\n"
+               "  %s\n"
+               "  bonds after: contact %zu (ground) + %zu (zone 1), MH %zu (zone 1); broken during the stage: %zu "
+               "contact, %zu MH\n",
+               p.target_gravity, rep.steps, rep.crest_settlement, rep.mean_settlement, face_report_line(rep).c_str(),
+               rep.after.contact_bonds[0], rep.after.contact_bonds[1], rep.after.mh_bonds[1], rep.breaks_contact,
+               rep.breaks_mh);
+  if (p.install_mh) {
+    const double installed = static_cast<double>(rep.installed.installed + rep.installed.replaced);
+    std::fprintf(stderr, "  MH bonds surviving at S_MH = %.0f %%: %zu of %.0f (%.2f %%)\n", saturation_percent,
+                 rep.after.mh_bonds[1], installed, installed > 0 ? 100.0 * rep.after.mh_bonds[1] / installed : 0.0);
+  }
 }
 
 }  // namespace mhslide

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "integrate/equilibrium.hpp"
+#include "io/state_file.hpp"
 #include "scene/bonding.hpp"
 #include "scene/slope.hpp"
 
@@ -97,5 +98,17 @@ void write_consolidate_report(hid_t file, const ConsolidateReport& r);
 // One line: the face by both measures against the target, the crest and toe surfaces and their
 // settlements since the carve.
 std::string face_report_line(const ConsolidateReport& r);
+
+// Resuming: sys, g and restored from the checkpoint, which must carry this run's fingerprint (its
+// time step kept, so the run continues bit for bit).
+void resume_consolidate(const std::string& checkpoint_path, const std::string& fingerprint, long threads,
+                        const DemSettings& settings, DemSystem& sys, SlopeGeometry& g, ConsolidateCheckpoint& restored);
+// Writes the checkpoint state file (stage consolidate-checkpoint, stamped with the fingerprint).
+void write_consolidate_checkpoint_file(const std::string& checkpoint_path, const DemSystem& sys, const SlopeGeometry& g,
+                                       const ConsolidateCheckpoint& c, double scale_N,
+                                       const std::vector<ProvenanceEntry>& provenance, const std::string& fingerprint,
+                                       long threads);
+// The stage's report on stderr (settlement, face, bonds; the overlap warning above 0.1 of a radius).
+void print_consolidate_report(const DemSystem& sys, const ConsolidateReport& rep, const ConsolidateParams& p, double saturation_percent);
 
 }  // namespace mhslide

@@ -1,6 +1,6 @@
 #pragma once
-// The coupled time loop of shake-couple (ARCHITECTURE.md): any valid state runs for a duration with
-// base shaking (PHYSICS.md section 4) or none, the fluid on or off and each fluid force switchable;
+// The coupled time loop of shake-couple (docs/architecture.md): any valid state runs for a duration with
+// base shaking (docs/physics.md section 4) or none, the fluid on or off and each fluid force switchable;
 // one fluid step per n_c DEM steps; the study's monitoring (accelerations at A and B, displacements
 // of C and D, bond counts, excess pressure, F_M/W, the energy ledger) as /history rows; frames at
 // requested times (and always at the start and the end); checkpoints every few minutes of wall
@@ -22,7 +22,7 @@ namespace mhslide {
 class ParameterSet;
 
 // The monitoring beyond the study's tagged disks (docs/shaking.md, "Monitoring: A, B, lock-in,
-// soil pore pressure"; PHYSICS.md 13.1-13.3).
+// soil pore pressure"; docs/physics.md 13.1-13.3).
 struct MonitoringParams {
   // 3D porosity at or below which a fluid cell counts as soil (ground) for the soil_pressure_*
   // columns; the packed slope sits near 0.40, a cell about three quarters full of it near 0.60.
@@ -69,7 +69,7 @@ struct CoupledRunParams {
   MonitoringParams monitoring;
 };
 
-// One snapshot (ARCHITECTURE.md /frames/<k>).
+// One snapshot (docs/architecture.md /frames/<k>).
 struct FrameRecord {
   double time = 0;
   std::vector<double> x, y, vx, vy, radius, omega;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <utility>
 
@@ -10,6 +11,7 @@
 #include "core/line_fit.hpp"
 #include "io/hdf5.hpp"
 #include "scene/bonding.hpp"
+#include "scene/deposit.hpp"
 
 namespace mhslide {
 
@@ -165,6 +167,43 @@ double measure_face_angle(const ParticleStore& p, const SlopeGeometry& g) {
   }
   if (xs.size() < 3) return 0.0;
   return std::atan(std::fabs(least_squares_slope(xs, ys))) * 180.0 / kPi;
+}
+
+CarveRecord compensate_carve(const DemSystem& sys, SlopeParams& sp, const CarveOptions& o, double x_left, double x_right) {
+  const CarveCompensation comp = parse_carve_compensation(o.compensation);
+  CarveRecord record;
+  record.recorded = true;
+  record.compensation = o.compensation;
+  if (comp.kind == CarveCompensation::Kind::fixed_angle) sp.carve_angle = comp.angle;
+  if (comp.kind == CarveCompensation::Kind::one_d) {
+    // gamma' from the deposit's own packing: solid density and the porosity below the toe, away
+    // from the walls (sampled on a 0.05 d50 grid, as the deposit reports it).
+    const auto& ps = sys.particles;
+    double r_max = 0, mass = 0, area = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      r_max = std::max(r_max, ps.radius[i]);
+      const double a = ps.radius[i] * ps.radius[i];
+      mass += ps.density[i] * a;
+      area += a;
+    }
+    const double solid_density = mass / area;
+    const double e = planar_void_ratio_window(ps, x_left + 3 * r_max, x_right - 3 * r_max, 3 * r_max, sp.toe_height - 4 * r_max,
+                                              0.05 * median_diameter(ps));
+    const double porosity = e / (1.0 + e);
+    record.constrained_modulus = o.constrained_modulus;
+    record.submerged_unit_weight = submerged_unit_weight(solid_density, o.fluid_density, porosity, o.final_gravity);
+    record.settlement_difference =
+        one_d_settlement_difference(sp.crest_height, sp.toe_height, record.submerged_unit_weight, o.constrained_modulus);
+    sp.carve_angle = one_d_carve_angle(sp.crest_height - sp.toe_height, sp.slope_angle, record.settlement_difference);
+    std::fprintf(stderr,
+                 "carve-slope: one-d: gamma' = (%.0f - %.0f)(1 - %.4f) %.4g = %.4g N/m^3, M = %.3g Pa: ds = gamma' (H_c^2 - "
+                 "H_t^2)/(2M) = %.4g m (H_c %.3g m, H_t %.3g m)\n",
+                 solid_density, o.fluid_density, porosity, o.final_gravity, record.submerged_unit_weight, o.constrained_modulus,
+                 record.settlement_difference, sp.crest_height, sp.toe_height);
+  }
+  std::fprintf(stderr, "carve-slope: carve_compensation %s: carved at %.2f deg for %.2f deg after the final consolidation\n",
+               o.compensation.c_str(), sp.carved_angle(), sp.slope_angle);
+  return record;
 }
 
 CarveReport carve_slope(DemSystem& sys, const SlopeGeometry& g) {

@@ -39,6 +39,22 @@ struct CarveRecord {
   double crest_surface = NAN, toe_surface = NAN;  // m, measured after the carve's relaxation
 };
 
+// carve-slope's procedure beyond the geometry. The carved face is not stable without cement, so
+// no equilibrium criterion can be met before consolidate bonds it (docs/physics.md section 7 step
+// 3): the relaxation releases the carved body's unloading over a fixed number of elastic wave
+// crossings of the box (c = d50 sqrt(K_n / m_50)). The one-d estimate's inputs (docs/physics.md
+// 13.4): M, the secant 1-D modulus of the Table 1 packing from the carve to 1000 g, back-computed
+// from the demo's crest and toe settlements (docs/models.md, "Carving"; it scales with
+// normal_stiffness, not with d50), the final gravity and the pore fluid's density.
+struct CarveOptions {
+  double relax_crossings = 1.0;
+  double local_damping = 0.7;
+  std::string compensation = "off";   // off | one-d | <degrees>
+  double constrained_modulus = 2.7e8;  // Pa
+  double final_gravity = 1000 * 9.81;  // m/s^2
+  double fluid_density = 1000.0;       // kg/m^3
+};
+
 // carve_compensation = off | one-d | <degrees> (docs/physics.md 13.4).
 struct CarveCompensation {
   enum class Kind { off, one_d, fixed_angle };
@@ -85,6 +101,11 @@ void box_x_range(const DemSystem& sys, const std::string& source, double& x0, do
 // (wave speed d50 sqrt(K_n/m_50)) with local damping; the uncemented face is not stable, so no
 // equilibrium criterion is applied (docs/physics.md section 7 step 2-3). Returns the last measures.
 StepMeasures relax_carved_slope(DemSystem& sys, double crossings, double local_damping, uint64_t* steps_run = nullptr);
+
+// Sets sp.carve_angle as carve_compensation asks (one-d: gamma' from the deposit's own solid density
+// and its porosity below the toe, away from the walls) and returns the carve record; prints the
+// estimate's inputs and the angle.
+CarveRecord compensate_carve(const DemSystem& sys, SlopeParams& sp, const CarveOptions& o, double x_left, double x_right);
 
 // Removes disks above the surface, tags zones and monitors (sys must be initialized).
 CarveReport carve_slope(DemSystem& sys, const SlopeGeometry& g);

@@ -105,6 +105,13 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
     std::string section;
     if (prescan(argc, argv, "--section", section)) ctx.section = section;
     declare(ps, ctx);
+    // docs/parameters.md is generated from these declarations (scripts/parameters-doc.sh; a test
+    // fails when the committed page is stale): the tool's table in Markdown, nothing run.
+    for (int k = 1; k < argc; ++k)
+      if (std::string(argv[k]) == "--parameters-markdown") {
+        std::printf("## %s\n\n%s\n\n%s\n", me.c_str(), spec.description.c_str(), ps.markdown().c_str());
+        return 0;
+      }
     // The case file's section becomes option arguments placed before the command line's, for
     // the options the command line does not set (the command line overrides the case file).
     std::vector<std::string> args;
@@ -189,6 +196,11 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
     std::fprintf(stderr, "%s: %s\n", me.c_str(), e.what());
     return 1;
   }
+}
+
+std::string input_identity(const StateFile& in, std::size_t disks) {
+  return std::to_string(disks) + "|" + std::to_string(in.header.time) + "|" +
+         (in.provenance.empty() ? std::string() : in.provenance.back().finished);
 }
 
 bool ToolContext::was_given(const std::string& key) const { return std::find(given.begin(), given.end(), key) != given.end(); }

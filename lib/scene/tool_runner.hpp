@@ -41,6 +41,8 @@ std::string checkpoint_path_for(const std::string& out_path);
 // The command line less the options that may differ between a run and its resumption (--resume,
 // --threads, --checkpoint_minutes, --stop_after_checkpoint): part of a checkpoint's fingerprint.
 std::string resumable_command(const std::string& command_line);
+// The input's identity in a checkpoint fingerprint: its disk count, time and last provenance entry.
+std::string input_identity(const StateFile& in, std::size_t disks);
 // What a checkpoint must match to be resumed: the tool's own case-file section (its key = value
 // entries, so edits elsewhere in the file or in comments do not invalidate it) and the resumable
 // command line.

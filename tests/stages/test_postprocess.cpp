@@ -547,3 +547,25 @@ TEST_CASE("postprocess: a calibrate-biaxial file gives the biaxial figures of Fi
   const Csv summary = read_csv(b / "summary.csv");
   CHECK(summary.column("peak_q_MPa") == std::vector<double>{1.0, 2.0});
 }
+
+TEST_CASE("docs/parameters.md is generated from the tools' declarations and is up to date", "[stage]") {
+  // The page is scripts/parameters-doc.sh's output; regenerate it with
+  //   scripts/parameters-doc.sh build/bin > docs/parameters.md
+  // whenever a parameter's name, unit, default, range or meaning changes.
+  const auto work = scratch("parameters-doc");
+  const std::string fresh = (work / "parameters.md").string();
+  REQUIRE(run(std::string(MHSLIDE_SOURCE_DIR) + "/scripts/parameters-doc.sh " + MHSLIDE_BIN_DIR, fresh) == 0);
+  const auto text = [](const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string committed = text(std::string(MHSLIDE_SOURCE_DIR) + "/docs/parameters.md");
+  const std::string generated = text(fresh);
+  CHECK(generated.find("| `normal_stiffness` | N/m |") != std::string::npos);
+  CHECK(generated.find("## shake-couple") != std::string::npos);
+  INFO("docs/parameters.md is stale: run scripts/parameters-doc.sh build/bin > docs/parameters.md");
+  CHECK(committed == generated);
+  std::filesystem::remove_all(work);
+}
