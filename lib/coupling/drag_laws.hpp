@@ -7,12 +7,9 @@
 #include <algorithm>
 #include <cmath>
 
-namespace mhslide {
+#include "fluid/sea_water.hpp"
 
-struct FluidProperties {
-  double density = 1000.0;   // rho_f, kg/m^3 (Table 1)
-  double viscosity = 1e-3;   // mu_f, Pa s (Table 1)
-};
+namespace mhslide {
 
 // Ergun (eps <= 0.8) and Wen & Yu (eps > 0.8), the Gidaspow (1994) combination (Tsuji et al. 1993):
 //   beta = 150 (1-eps)^2 mu/(eps d^2) + 1.75 (1-eps) rho w/d                    (eps <= 0.8)

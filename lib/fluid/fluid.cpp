@@ -57,7 +57,7 @@ double Fluid::hydrostatic_top_density() const {
 
 double Fluid::hydrostatic_pressure(double y) const {
   const double rho_top = hydrostatic_top_density();
-  return params.surface_pressure + params.bulk_modulus * std::log(hydrostatic_density_from_top(rho_top, y) / rho_top);
+  return sea_water::pressure_of_density(params.surface_pressure, rho_top, hydrostatic_density_from_top(rho_top, y), params.bulk_modulus);
 }
 
 double Fluid::porosity_at(double x, double y) const {

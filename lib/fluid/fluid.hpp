@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "coupling/drag_laws.hpp"
+#include "fluid/sea_water.hpp"
 #include "fluid/fluid_regime.hpp"
 #include "fluid/pressure_solver.hpp"
 
@@ -31,8 +31,8 @@ struct FluidParams {
   double width = 7.0, height = 3.2;  // m
   long nx = 269, ny = 123;     // cells
   FluidProperties properties;
-  double bulk_modulus = 2.2e9;       // K_f, Pa
-  double surface_pressure = 101325;  // p at the top boundary (the sea surface), Pa
+  double bulk_modulus = sea_water::kBulkModulus;          // K_f, Pa
+  double surface_pressure = sea_water::kSurfacePressure;  // p at the top boundary (the sea surface), Pa
   FluidModel model = FluidModel::A;
   double porosity_floor = 0.25;      // eps_3D floor, hits counted
   double solver_tolerance = 1e-10;   // relative residual of the pressure equation
@@ -95,7 +95,7 @@ class Fluid {
   double hydrostatic_density_from_top(double rho_top, double y) const {
     // rho = rho_ref exp((p - p_ref)/K) and dp/dz = rho g give 1/rho = 1/rho_top - g z / K.
     const double z = std::max(0.0, params.y0 + params.height - y);
-    return 1.0 / (1.0 / rho_top - state.gravity * z / params.bulk_modulus);
+    return sea_water::density_at_depth(rho_top, state.gravity, z, params.bulk_modulus);
   }
   // One step of dt (s): predictor, implicit drag, pressure correction, update.
   void step(double dt);

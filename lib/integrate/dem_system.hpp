@@ -12,6 +12,7 @@
 #include "contact/linear_peer.hpp"
 #include "contact/unbonded_jiang.hpp"
 #include "core/vec2.hpp"
+#include "fluid/sea_water.hpp"
 #include "integrate/energy_ledger.hpp"
 #include "neighbors/contact_list.hpp"
 #include "particles/particle_store.hpp"
@@ -51,11 +52,11 @@ struct DemSettings {
 struct StaticBuoyancy {
   bool enabled = false;
   double sea_level = 3.2;          // y of the sea surface, m
-  double surface_density = 1000.0; // rho at the sea surface (p = p_ref), kg/m^3
-  double bulk_modulus = 2.2e9;     // K_f, Pa
+  double surface_density = sea_water::kDensity;  // rho at the sea surface (p = p_ref), kg/m^3
+  double bulk_modulus = sea_water::kBulkModulus;  // K_f, Pa
   double density_at(double y, double g) const {
     if (y >= sea_level) return 0.0;
-    return 1.0 / (1.0 / surface_density - g * (sea_level - y) / bulk_modulus);
+    return sea_water::density_at_depth(surface_density, g, sea_level - y, bulk_modulus);
   }
 };
 

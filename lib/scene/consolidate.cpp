@@ -38,8 +38,8 @@ std::pair<double, double> slope_bond_environment(const SlopeGeometry& g, const C
   // Hydrostatic pressure of the compressible sea water at prototype gravity (the in-situ sigma_w):
   // rho(z) = 1/(1/rho_0 - g z/K), p = p_0 + K ln(rho/rho_0).
   const double z = std::max(0.0, g.params.sea_level - y) * p.scale_N;  // prototype depth below the sea surface
-  const double rho = 1.0 / (1.0 / p.fluid_density - kStandardGravity * z / p.bulk_modulus);
-  const double pressure = p.surface_pressure + p.bulk_modulus * std::log(rho / p.fluid_density);
+  const double rho = sea_water::density_at_depth(p.fluid_density, kStandardGravity, z, p.bulk_modulus);
+  const double pressure = sea_water::pressure_of_density(p.surface_pressure, p.fluid_density, rho, p.bulk_modulus);
   return {temperature, pressure};
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "fluid/sea_water.hpp"
 #include "integrate/equilibrium.hpp"
 #include "io/state_file.hpp"
 #include "scene/bonding.hpp"
@@ -21,9 +22,9 @@ struct ConsolidateParams {
   double ramp_time = 0.05;              // s (model) for the gravity ramp
   double local_damping = 0.7;
   bool static_buoyancy = true;
-  double fluid_density = 1000.0;        // kg/m^3 at the sea surface (Table 1)
-  double bulk_modulus = 2.2e9;          // Pa
-  double surface_pressure = 101325.0;   // Pa at the sea surface
+  double fluid_density = sea_water::kDensity;            // kg/m^3 at the sea surface
+  double bulk_modulus = sea_water::kBulkModulus;         // Pa
+  double surface_pressure = sea_water::kSurfacePressure;  // Pa at the sea surface
   double scale_N = 1000.0;              // centrifuge factor: prototype depth = N x model depth
   ContactBondParams contact_bond;
   // The surface layer above the MH zone (disks less than the slope's mh_top_depth below the

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/vec2.hpp"
+#include "fluid/sea_water.hpp"
 #include "integrate/dem_system.hpp"
 
 namespace mhslide {
@@ -52,7 +53,7 @@ struct CarveOptions {
   std::string compensation = "off";   // off | one-d | <degrees>
   double constrained_modulus = 2.7e8;  // Pa
   double final_gravity = 1000 * 9.81;  // m/s^2
-  double fluid_density = 1000.0;       // kg/m^3
+  double fluid_density = sea_water::kDensity;  // kg/m^3
 };
 
 // carve_compensation = off | one-d | <degrees> (docs/physics.md 13.4).

@@ -80,7 +80,7 @@ void declare_consolidate_options(ParameterSet& ps, ConsolidateParams& p, double&
   ps.real("local_damping", p.local_damping, "-", "Local damping during the ramp and relaxation", 0, 0.99);
   ps.flag("static_buoyancy", p.static_buoyancy, "Upward force V rho_h(y) g on submerged disks (docs/physics.md 7 step 3)");
   ps.real("fluid_density", p.fluid_density, "kg/m^3", "Sea-water density at the surface (Table 1)", 1, 1e4);
-  ps.real("bulk_modulus", p.bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, 1e12);
+  ps.real("bulk_modulus", p.bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, sea_water::kMaxBulkModulus);
   ps.real("surface_pressure", p.surface_pressure, "Pa", "Pressure at the sea surface", 0, 1e8);
   ps.real("scale_N", p.scale_N, "-", "Centrifuge factor: prototype depth = scale_N x model depth", 1, 1e5);
   ps.real("contact_bond_normal_strength", p.contact_bond.normal_strength, "N/m",
