@@ -97,7 +97,8 @@ void declare_consolidate_options(ParameterSet& ps, ConsolidateParams& p, double&
   ps.real("equilibrium_rattler_fraction", p.equilibrium.rattler_fraction, "-",
           "Equilibrium: at most this fraction of the disks may exceed equilibrium_max_speed (rattlers; counted)", 0, 0.01);
   ps.integer("max_steps", p.equilibrium.max_steps, "-", "Step budget of the relaxation (exceeded: exit 1)", 1);
-  ps.integer("history_interval", p.history_interval, "steps", "Steps between rows of /history", 1);
+  ps.integer("history_interval_steps", p.history_interval, "steps",
+             "DEM steps between rows of /history (shake-couple's history_interval is model seconds)", 1);
   ps.real("face_angle_tolerance", p.face_angle_tolerance, "deg",
           "After the MH stage, warn when the face is further than this from the carve's slope_angle", 0, 90);
   ps.real("checkpoint_minutes", p.checkpoint_minutes, "min (wall)", "Wall time between checkpoints (<out>.checkpoint.h5; 0: none)", 0, 1e6);

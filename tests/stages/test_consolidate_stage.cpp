@@ -97,7 +97,7 @@ TEST_CASE("consolidate --resume continues a checkpoint (ramp or relaxation) bit 
   // A checkpoint of another command (another history interval) is refused too.
   fs::remove(cut_ckpt);
   REQUIRE(run(consolidate_options(dir, cut) + " --stop_after_checkpoint", (work / "log.5").string()) == 0);
-  CHECK(run(consolidate_options(dir, cut) + " --resume --history_interval 250", (work / "log.6").string()) == 2);
+  CHECK(run(consolidate_options(dir, cut) + " --resume --history_interval_steps 250", (work / "log.6").string()) == 2);
   CHECK(slurp((work / "log.6").string()).find("other inputs or options") != std::string::npos);
   fs::remove_all(work);
 }
