@@ -89,4 +89,24 @@ void declare_mh_bond(ParameterSet& ps, MhBondParams& mh, std::string& rate_mode)
   ps.real("mh_stiffness_exponent", mh.stiffness_exponent, "-", "m_b in K_n^b = K_n (B/B_ref)^m_b", -10, 10);
 }
 
+void declare_packing(ParameterSet& ps, const PackingKeys& k) {
+  ps.real("d_min", k.psd.d_min, "m", "Smallest disk diameter", 1e-6, 10);
+  ps.real("d50", k.psd.d50, "m", "Median diameter by area (50 % passing)", 1e-6, 10);
+  ps.real("d_max", k.psd.d_max, "m", "Largest disk diameter", 1e-6, 10);
+  ps.integer("size_classes", k.psd.classes, "-", "Number of size classes between d_min and d_max", 1, 1000);
+  ps.real("density", k.density, "kg/m^3", "Grain density (Table 1)", 1, 1e5);
+  ps.real("target_void_ratio", k.target_void_ratio, "-", "Target planar void ratio e_t of the UCM packing (Table 1: 0.27)", 0.05, 2.0);
+  ps.integer("layers", k.layers, "-", "Number of UCM layers n_L", 1, 1000);
+  ps.real("undercompaction_ratio", k.undercompaction_ratio, "-", "U_1: bottom layer pressed to e_t (1 + U_1)", 0.0, 1.0);
+  ps.integer("seed", k.seed, "-", "Random seed of the disk generation", 0);
+  ps.real("compaction_friction", k.compaction_friction, "-",
+          "Friction while layers are generated and pressed (the study's mu is restored afterwards)", 0.0, 10.0);
+}
+
+void declare_sea_water(ParameterSet& ps, double& density, double& bulk_modulus, double& surface_pressure) {
+  ps.real("fluid_density", density, "kg/m^3", "Sea-water density at the surface, 1 atm (Table 1)", 1, 1e5);
+  ps.real("bulk_modulus", bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, sea_water::kMaxBulkModulus);
+  ps.real("surface_pressure", surface_pressure, "Pa", "Pressure at the sea surface (the top of the fluid domain)", 0, 1e9);
+}
+
 }  // namespace mhslide

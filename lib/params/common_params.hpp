@@ -4,6 +4,7 @@
 #include <string>
 
 #include "integrate/dem_system.hpp"
+#include "particles/size_distribution.hpp"
 #include "scene/bonding.hpp"
 #include "params/parameter_set.hpp"
 
@@ -24,5 +25,21 @@ void set_wave_damping_frequency(DemSystem& sys, double model_frequency);
 // The MH bond's parameters (docs/physics.md section 2), shared by consolidate and calibrate-biaxial so
 // that one parameter set serves the slope and the calibration. rate_mode: "clamped" | "literal".
 void declare_mh_bond(ParameterSet& ps, MhBondParams& mh, std::string& rate_mode);
+
+// The grains and their UCM packing, for the deposit and for a biaxial specimen (docs/physics.md 7
+// step 1, 8): grading, grain density, target void ratio, layers, under-compaction, seed and the
+// friction while the layers are pressed.
+struct PackingKeys {
+  SizeDistribution& psd;
+  double& density;
+  double& target_void_ratio;
+  long& layers;
+  double& undercompaction_ratio;
+  long& seed;
+  double& compaction_friction;
+};
+void declare_packing(ParameterSet& ps, const PackingKeys& k);
+// The sea water (fluid/sea_water.hpp): density at the surface, bulk modulus, surface pressure.
+void declare_sea_water(ParameterSet& ps, double& density, double& bulk_modulus, double& surface_pressure);
 
 }  // namespace mhslide

@@ -89,10 +89,8 @@ void declare_shake_couple_options(ParameterSet& ps, CoupledRunParams& p, DemSett
   ps.real("fluid_height", p.fluid_params.height, "m", "Height of the fluid domain; its top is the sea surface (3.2 m)", 1e-6, 1e4);
   ps.integer("fluid_nx", p.fluid_params.nx, "-", "Fluid cells across (the study: 269)", 2, 100000);
   ps.integer("fluid_ny", p.fluid_params.ny, "-", "Fluid cells up (the study: 123)", 2, 100000);
-  ps.real("fluid_density", p.fluid_params.properties.density, "kg/m^3", "Fluid density at 1 atm (Table 1)", 1, 1e5);
   ps.real("fluid_viscosity", p.fluid_params.properties.viscosity, "Pa s", "Dynamic viscosity (Table 1)", 1e-9, 1e6);
-  ps.real("bulk_modulus", p.fluid_params.bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, sea_water::kMaxBulkModulus);
-  ps.real("surface_pressure", p.fluid_params.surface_pressure, "Pa", "Pressure at the top of the fluid domain", 0, 1e9);
+  declare_sea_water(ps, p.fluid_params.properties.density, p.fluid_params.bulk_modulus, p.fluid_params.surface_pressure);
   ps.real("porosity_floor", p.fluid_params.porosity_floor, "-", "Floor of the 3D porosity (hits counted)", 0.01, 0.99);
   ps.integer("coupling_interval", p.coupling_interval, "steps", "DEM steps per fluid step (0: from max_fluid_step)", 0, 100000);
   ps.real("max_fluid_step", p.max_fluid_step, "s", "Largest fluid step while shaking (model; 1/(20 f_m))", 1e-12, 1);

@@ -12,35 +12,25 @@
 namespace mhslide {
 
 void declare_deposit_options(ParameterSet& ps, DepositParams& p) {
-    ps.real("box_width", p.box_width, "m", "Inner width of the box", 1e-3, 1e3);
-    ps.real("box_height", p.box_height, "m", "Height of the box's side walls", 1e-3, 1e3);
-    ps.real("deposit_height", p.deposit_height, "m", "Thickness of the deposit aimed at (sum of the layers)", 1e-3, 1e3);
-    ps.real("d_min", p.psd.d_min, "m", "Smallest disk diameter", 1e-6, 10);
-    ps.real("d50", p.psd.d50, "m", "Median diameter by area (50 % passing)", 1e-6, 10);
-    ps.real("d_max", p.psd.d_max, "m", "Largest disk diameter", 1e-6, 10);
-    ps.integer("size_classes", p.psd.classes, "-", "Number of size classes between d_min and d_max", 1, 1000);
-    ps.real("density", p.density, "kg/m^3", "Grain density (Table 1)", 1, 1e5);
-    ps.real("target_void_ratio", p.target_void_ratio, "-", "Target planar void ratio e_t (Table 1: 0.27)", 0.05, 2.0);
-    ps.integer("layers", p.layers, "-", "Number of UCM layers n_L", 1, 1000);
-    ps.real("undercompaction_ratio", p.undercompaction_ratio, "-", "U_1: bottom layer pressed to e_t (1 + U_1)", 0.0, 1.0);
-    ps.real("gravity", p.gravity, "m/s^2", "Gravity during deposition (at most 100 g = 981 m/s^2)", 0.0, 100 * kStandardGravity);
-    ps.integer("seed", p.seed, "-", "Random seed of the disk generation", 0);
-    ps.real("local_damping", p.local_damping, "-", "Non-viscous local damping during deposition", 0.0, 0.99);
-    ps.real("compaction_friction", p.compaction_friction, "-",
-            "Friction while layers are generated and pressed (the study's mu is restored for the final relaxation)", 0.0, 10.0);
-    ps.real("generation_area_fraction", p.generation_area_fraction, "-", "Solid fraction of a freshly generated layer", 0.05, 0.5);
-    ps.real("piston_speed", p.piston_speed, "m/s", "Largest speed of the compaction piston", 1e-6, 100);
-    ps.real("piston_max_stress", p.piston_max_stress, "Pa", "The piston stops pressing above this stress", 1, 1e9);
-    ps.real("equilibrium_ratio", p.equilibrium_ratio, "-", "Equilibrium: mean unbalanced force / mean contact force below this", 1e-8, 1.0);
-    ps.real("layer_equilibrium_ratio", p.layer_equilibrium_ratio, "-", "Ends a layer's compaction: unbalanced-force ratio below this", 1e-8, 1.0);
-    ps.real("equilibrium_max_speed", p.equilibrium_max_speed, "m/s", "Equilibrium: largest disk speed below this", 1e-9, 10);
-    ps.real("equilibrium_rattler_fraction", p.equilibrium_rattler_fraction, "-",
-            "Final equilibrium: at most this fraction of the disks may exceed equilibrium_max_speed (rattlers; counted)", 0, 0.01);
-    ps.real("hold_depth_layers", p.hold_depth_layers, "layers",
-            "Hold the disks deeper than this many layer thicknesses below the layer being poured fixed while it is "
-            "pressed (the final relaxation frees them; 0: integrate every disk throughout)", 0, 1000);
-    ps.integer("max_steps_per_layer", p.max_steps_per_layer, "-", "Step budget of one layer's compaction", 1);
-    ps.integer("max_final_steps", p.max_final_steps, "-", "Step budget of the final relaxation (exceeded: exit 1)", 1);
+  declare_packing(ps, {p.psd, p.density, p.target_void_ratio, p.layers, p.undercompaction_ratio, p.seed, p.compaction_friction});
+  ps.real("box_width", p.box_width, "m", "Inner width of the box", 1e-3, 1e3);
+  ps.real("box_height", p.box_height, "m", "Height of the box's side walls", 1e-3, 1e3);
+  ps.real("deposit_height", p.deposit_height, "m", "Thickness of the deposit aimed at (sum of the layers)", 1e-3, 1e3);
+  ps.real("gravity", p.gravity, "m/s^2", "Gravity during deposition (at most 100 g = 981 m/s^2)", 0.0, 100 * kStandardGravity);
+  ps.real("local_damping", p.local_damping, "-", "Non-viscous local damping during deposition", 0.0, 0.99);
+  ps.real("generation_area_fraction", p.generation_area_fraction, "-", "Solid fraction of a freshly generated layer", 0.05, 0.5);
+  ps.real("piston_speed", p.piston_speed, "m/s", "Largest speed of the compaction piston", 1e-6, 100);
+  ps.real("piston_max_stress", p.piston_max_stress, "Pa", "The piston stops pressing above this stress", 1, 1e9);
+  ps.real("equilibrium_ratio", p.equilibrium_ratio, "-", "Equilibrium: mean unbalanced force / mean contact force below this", 1e-8, 1.0);
+  ps.real("layer_equilibrium_ratio", p.layer_equilibrium_ratio, "-", "Ends a layer's compaction: unbalanced-force ratio below this", 1e-8, 1.0);
+  ps.real("equilibrium_max_speed", p.equilibrium_max_speed, "m/s", "Equilibrium: largest disk speed below this", 1e-9, 10);
+  ps.real("equilibrium_rattler_fraction", p.equilibrium_rattler_fraction, "-",
+          "Final equilibrium: at most this fraction of the disks may exceed equilibrium_max_speed (rattlers; counted)", 0, 0.01);
+  ps.real("hold_depth_layers", p.hold_depth_layers, "layers",
+          "Hold the disks deeper than this many layer thicknesses below the layer being poured fixed while it is "
+          "pressed (the final relaxation frees them; 0: integrate every disk throughout)", 0, 1000);
+  ps.integer("max_steps_per_layer", p.max_steps_per_layer, "-", "Step budget of one layer's compaction", 1);
+  ps.integer("max_final_steps", p.max_final_steps, "-", "Step budget of the final relaxation (exceeded: exit 1)", 1);
 }
 
 void declare_carve_options(ParameterSet& ps, SlopeParams& sp, CarveOptions& o) {
@@ -79,9 +69,7 @@ void declare_consolidate_options(ParameterSet& ps, ConsolidateParams& p, double&
   ps.real("ramp_time", p.ramp_time, "s", "Duration of the linear gravity ramp (model time)", 1e-6, 100);
   ps.real("local_damping", p.local_damping, "-", "Local damping during the ramp and relaxation", 0, 0.99);
   ps.flag("static_buoyancy", p.static_buoyancy, "Upward force V rho_h(y) g on submerged disks (docs/physics.md 7 step 3)");
-  ps.real("fluid_density", p.fluid_density, "kg/m^3", "Sea-water density at the surface (Table 1)", 1, 1e4);
-  ps.real("bulk_modulus", p.bulk_modulus, "Pa", "Bulk modulus of the sea water", 1e5, sea_water::kMaxBulkModulus);
-  ps.real("surface_pressure", p.surface_pressure, "Pa", "Pressure at the sea surface", 0, 1e8);
+  declare_sea_water(ps, p.fluid_density, p.bulk_modulus, p.surface_pressure);
   ps.real("scale_N", p.scale_N, "-", "Centrifuge factor: prototype depth = scale_N x model depth", 1, 1e5);
   ps.real("contact_bond_normal_strength", p.contact_bond.normal_strength, "N/m",
           "Contact-bond tensile strength (seed: 1 kN/m; scale with d50 in coarse cases)", 0, 1e12);
@@ -111,17 +99,9 @@ void declare_biaxial_options(ParameterSet& ps, BiaxialParams& p, std::string& sa
   ps.text("saturations", saturations, "MH saturations S_MH to test, percent, comma-separated (0 = unbonded)");
   // Specimen.
   ps.real("specimen_width", p.specimen.width, "m", "Width of the specimen (docs/physics.md 8: 0.25 m)", 1e-3, 100);
+  declare_packing(ps, {p.specimen.psd, p.specimen.density, p.specimen.target_void_ratio, p.specimen.layers,
+                       p.specimen.undercompaction_ratio, p.specimen.seed, p.specimen.compaction_friction});
   ps.real("specimen_height", p.specimen.height, "m", "Height of the specimen (docs/physics.md 8: 0.5 m)", 1e-3, 100);
-  ps.real("d_min", p.specimen.psd.d_min, "m", "Smallest disk diameter", 1e-6, 10);
-  ps.real("d50", p.specimen.psd.d50, "m", "Median diameter by area (50 % passing)", 1e-6, 10);
-  ps.real("d_max", p.specimen.psd.d_max, "m", "Largest disk diameter", 1e-6, 10);
-  ps.integer("size_classes", p.specimen.psd.classes, "-", "Number of size classes between d_min and d_max", 1, 1000);
-  ps.real("density", p.specimen.density, "kg/m^3", "Grain density (Table 1)", 1, 1e5);
-  ps.real("target_void_ratio", p.specimen.target_void_ratio, "-", "Target planar void ratio of the UCM deposit", 0.05, 2.0);
-  ps.integer("layers", p.specimen.layers, "-", "UCM layers of the specimen (docs/physics.md 8: 5)", 1, 1000);
-  ps.real("undercompaction_ratio", p.specimen.undercompaction_ratio, "-", "U_1 of the UCM deposit", 0.0, 1.0);
-  ps.integer("seed", p.specimen.seed, "-", "Random seed of the disk generation", 0);
-  ps.real("compaction_friction", p.specimen.compaction_friction, "-", "Friction while the layers are pressed", 0.0, 10.0);
   // Stresses and environment.
   ps.real("bonding_stress", p.bonding_stress, "Pa", "Isotropic effective stress at which the MH bonds are installed",
           0, 1e9);
