@@ -320,6 +320,16 @@ Snapshot read_snapshot(const Input& in, std::size_t k, std::vector<std::string>&
   std::vector<double> root_radius;
   if (h5::exists(f, "/particles/id")) root_ids = h5::read_1d<uint64_t>(f, "/particles/id");
   if (h5::exists(f, "/particles/radius")) root_radius = h5::read_1d<double>(f, "/particles/radius");
+  for (double r : root_radius)
+    if (!(r > 0.0 && std::isfinite(r)))
+      throw InputError(in.path + ": /particles/radius holds " + std::to_string(r) + " m (the file is damaged)");
+  if (h5::exists(f, "/particles/position"))
+    for (double x : h5::read_2d<double>(f, "/particles/position").data)
+      if (!std::isfinite(x)) throw InputError(in.path + ": /particles/position holds a non-finite value (the file is damaged)");
+  if (h5::exists(f, "/particles/density"))
+    for (double rho : h5::read_1d<double>(f, "/particles/density"))
+      if (!(rho > 0.0 && std::isfinite(rho)))
+        throw InputError(in.path + ": /particles/density holds " + std::to_string(rho) + " kg/m^3 (the file is damaged)");
   if (in.frames.empty()) {
     snap.tag = "state";
     snap.group = "";
@@ -372,6 +382,15 @@ Snapshot read_snapshot(const Input& in, std::size_t k, std::vector<std::string>&
     read_fluid(f, snap.group + "/fluid/", in.grid, snap, notes);
   }
   if (snap.radius.empty()) snap.radius.assign(snap.size(), 1e-3);
+  // A disk no stage writes is not drawn as if it were one (issue 17: negative radii made figures).
+  const std::string where = h5::file_name(f) + ": " + (snap.group.empty() ? std::string("/particles") : snap.group + "/particles");
+  for (std::size_t i = 0; i < snap.size(); ++i) {
+    if (!std::isfinite(snap.x[i]) || !std::isfinite(snap.y[i]))
+      throw InputError(where + ": disk " + std::to_string(i) + " has a non-finite position (the file is damaged)");
+    if (!(snap.radius[i] > 0.0 && std::isfinite(snap.radius[i])))
+      throw InputError(where + ": disk " + std::to_string(i) + " has radius " + std::to_string(snap.radius[i]) +
+                       " m (the file is damaged)");
+  }
   return snap;
 }
 

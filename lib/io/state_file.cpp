@@ -490,6 +490,16 @@ void read_particles(hid_t f, const std::string& path, ParticleStore& p) {
   for (const char* name : {"id", "position", "velocity", "angle", "omega", "radius", "density"})
     require_dataset(f, path, std::string("/particles/") + name);
   p = ParticleStore{};
+  // Ids are whole numbers >= 0: HDF5 would truncate 2.5 to 2 and clip -5 to 0 without a word.
+  {
+    h5::Handle ds(H5Dopen2(f, "/particles/id", H5P_DEFAULT), H5Dclose);
+    h5::Handle type(H5Dget_type(ds), H5Tclose);
+    if (H5Tget_class(type) != H5T_INTEGER)
+      throw InputError(path + ": /particles/id is not an integer dataset (the file is damaged or not a state file)");
+    if (H5Tget_sign(type) == H5T_SGN_2)
+      for (double id : h5::read_1d<double>(f, "/particles/id"))  // the sign survives the conversion
+        if (id < 0) throw InputError(path + ": /particles/id holds " + std::to_string(static_cast<int64_t>(id)) + "; ids must be >= 0");
+  }
   p.id = h5::read_1d<uint64_t>(f, "/particles/id");
   const std::size_t n = p.id.size();
   std::unordered_map<uint64_t, std::size_t> seen;

@@ -11,7 +11,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <map>
+#include <tuple>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -19,6 +21,7 @@
 #include "io/figures.hpp"
 #include "io/hdf5.hpp"
 #include "stage_helpers.hpp"
+#include "tiny_slope.hpp"
 
 using namespace mhslide;
 using namespace mhslide::testing;
@@ -567,5 +570,39 @@ TEST_CASE("docs/parameters.md is generated from the tools' declarations and is u
   CHECK(generated.find("## shake-couple") != std::string::npos);
   INFO("docs/parameters.md is stale: run scripts/parameters-doc.sh build/bin > docs/parameters.md");
   CHECK(committed == generated);
+  std::filesystem::remove_all(work);
+}
+
+TEST_CASE("postprocess refuses a state with a negative radius, a non-finite position or a zero density, drawing nothing", "[stage]") {
+  // It drew figures of such states before (issue 17).
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("postprocess-damaged");
+  const auto spoil = [&](const std::string& name, const char* dataset, std::size_t at, double value) {
+    const std::string path = (work / (name + ".h5")).string();
+    std::filesystem::copy_file(dir / "consolidate.h5", path);
+    h5::Handle f(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    h5::Handle ds(H5Dopen2(f, dataset, H5P_DEFAULT), H5Dclose);
+    h5::Handle space(H5Dget_space(ds), H5Sclose);
+    std::vector<double> v(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+    H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    if (at == static_cast<std::size_t>(-1)) std::fill(v.begin(), v.end(), value);
+    else v[at] = value;
+    H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+    return path;
+  };
+  const std::vector<std::tuple<std::string, std::string, std::string>> cases{
+      {spoil("radius", "/particles/radius", 0, -0.003), "radius", "/particles/radius holds -0.003"},
+      {spoil("position", "/particles/position", 1, std::nan("")), "position", "/particles/position holds a non-finite value"},
+      {spoil("density", "/particles/density", static_cast<std::size_t>(-1), 0.0), "density", "/particles/density holds 0"}};
+  for (const auto& [in, name, expected] : cases) {
+    const auto out = work / ("figures-" + name);
+    const std::string log = (work / ("log." + name)).string();
+    CHECK(run(bin("postprocess") + " --in " + in + " --out " + out.string(), log) == 2);
+    std::ifstream l(log);
+    const std::string text((std::istreambuf_iterator<char>(l)), std::istreambuf_iterator<char>());
+    INFO(text);
+    CHECK(text.find(expected) != std::string::npos);
+    CHECK_FALSE(std::filesystem::exists(out / "notes.txt"));
+  }
   std::filesystem::remove_all(work);
 }

@@ -610,4 +610,25 @@ TEST_CASE("a state with a NaN gravity, a zero scale_N, a wall at infinity or bre
     h5::Handle ds(H5Dcreate2(f, "/particles/id", H5T_NATIVE_UINT64, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
   });
   CHECK_THAT(huge, Contains("/particles/id claims 536870912 values"));
+  // Ids as floats (2.5 was read as 2) or negative (-5 clipped to 0): refused.
+  const auto rewrite_ids = [](hid_t mem_type, const void* values) {
+    return [mem_type, values](const std::string& path) {
+      h5::Handle f(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+      h5::Handle old(H5Dopen2(f, "/particles/id", H5P_DEFAULT), H5Dclose);
+      h5::Handle space(H5Dget_space(old), H5Sclose);
+      const hssize_t n = H5Sget_simple_extent_npoints(space);
+      old = {};
+      H5Ldelete(f, "/particles/id", H5P_DEFAULT);
+      const hsize_t dims[1] = {static_cast<hsize_t>(n)};
+      h5::Handle sp(H5Screate_simple(1, dims, nullptr), H5Sclose);
+      h5::Handle ds(H5Dcreate2(f, "/particles/id", mem_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+      H5Dwrite(ds, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values);
+    };
+  };
+  std::vector<double> float_ids(50);
+  std::vector<int64_t> negative_ids(50);
+  for (int k = 0; k < 50; ++k) { float_ids[k] = 7 * (k + 1) + 0.5; negative_ids[k] = 7 * (k + 1); }
+  negative_ids[3] = -5;
+  CHECK_THAT(message(good, nothing, rewrite_ids(H5T_NATIVE_DOUBLE, float_ids.data())), Contains("is not an integer dataset"));
+  CHECK_THAT(message(good, nothing, rewrite_ids(H5T_NATIVE_INT64, negative_ids.data())), Contains("holds -5; ids must be >= 0"));
 }
