@@ -50,6 +50,12 @@ bool prescan(int argc, char** argv, const std::string& name, std::string& value)
 }
 
 void check_output_path(const std::string& out) {
+  // Before any work: a folder (or nothing) as --out would only fail at the final rename.
+  if (out.empty()) throw InputError("--out is empty: give the path of the output file (e.g. --out shake.h5)");
+  struct stat ost{};
+  if (out.back() == '/' || (stat(out.c_str(), &ost) == 0 && S_ISDIR(ost.st_mode)))
+    throw InputError("--out " + out + " is a folder: give a file path in it (e.g. --out " + out +
+                     (out.back() == '/' ? "" : "/") + "state.h5)");
   std::string dir = ".";
   auto slash = out.find_last_of('/');
   if (slash != std::string::npos) dir = slash == 0 ? "/" : out.substr(0, slash);
@@ -183,6 +189,20 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
       if (!e1 && !e2 && in == out)
         throw InputError("--out " + ctx.out_path + " is the input file " + ctx.in_path +
                          "; give another output path (the input is left as it is)");
+      // The checkpoint of this --out is removed once the output is written: as --in it would be lost.
+      std::error_code e3;
+      const auto own_checkpoint = std::filesystem::weakly_canonical(checkpoint_path_for(ctx.out_path), e3);
+      if (!e1 && !e3 && in == own_checkpoint)
+        throw InputError("--in " + ctx.in_path + " is the checkpoint of --out " + ctx.out_path +
+                         ", which a finished run deletes: continue it with --resume and the command that wrote it, or "
+                         "give another --out");
+    }
+    if (!ctx.config_path.empty()) {
+      std::error_code e1, e2;
+      const auto cfg = std::filesystem::weakly_canonical(ctx.config_path, e1);
+      const auto out = std::filesystem::weakly_canonical(ctx.out_path, e2);
+      if (!e1 && !e2 && cfg == out)
+        throw InputError("--out " + ctx.out_path + " is the case file " + ctx.config_path + "; give another output path");
     }
     body(ctx);
     return 0;

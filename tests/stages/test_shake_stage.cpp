@@ -260,3 +260,35 @@ TEST_CASE("shake-couple --fluid off takes the static buoyancy's sea water from -
   CHECK(heavy < 1.05 * free_rate);
   fs::remove_all(work);
 }
+
+TEST_CASE("no tool loses a user's file: --out as the case file, a folder, empty, or --in as --out's own checkpoint exit 2 before any work", "[stage]") {
+  // Before (issue 17): --out case.toml overwrote the case file; a folder or "" as --out ran the whole
+  // stage and only then failed to rename; --in s.checkpoint.h5 --out s.h5 deleted its input on success.
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("lose-nothing");
+  const std::string in = (dir / "consolidate.h5").string(), cfg = (work / "case.toml").string();
+  const std::string text = "[shake-couple]\nduration = 2\n";
+  std::ofstream(cfg) << text;
+  const auto refused = [&](const std::string& args, const std::string& expected) {
+    const std::string log = (work / "log").string();
+    CHECK(run(bin("shake-couple") + " --config " + cfg + " " + args + " --threads 1", log) == 2);
+    const std::string said = slurp(log);
+    INFO(args << ": " << said);
+    CHECK(said.find(expected) != std::string::npos);
+    CHECK(slurp(cfg) == text);
+  };
+  refused("--in " + in + " --out " + cfg, "is the case file");
+  fs::create_directories(work / "adir");
+  refused("--in " + in + " --out " + (work / "adir").string(), "is a folder");
+  refused("--in " + in + " --out " + (work / "adir").string() + "/", "is a folder");
+  refused("--in " + in + " --out ''", "--out is empty");
+  // A checkpoint as --in of the run that would delete it.
+  const std::string out = (work / "s.h5").string(), ckpt = (work / "s.checkpoint.h5").string();
+  REQUIRE(run(shake_options(in, out) + " --checkpoint_every_steps 500 --stop_after_checkpoint", (work / "log.0").string()) == 0);
+  REQUIRE(fs::exists(ckpt));
+  const auto size = fs::file_size(ckpt);
+  refused("--in " + ckpt + " --out " + out, "is the checkpoint of --out");
+  CHECK(fs::file_size(ckpt) == size);
+  CHECK_FALSE(fs::exists(out));
+  fs::remove_all(work);
+}
