@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
                 "postprocess: figures (PNG or SVG, each with its gnuplot script and CSV data), tables and frames.xdmf "
                 "(ParaView) from any mhslide state file, into the folder --out (not a state file: a folder, "
                 "replaced whole if an earlier postprocess wrote it)",
-                {}, false};
+                {}, false, true};
   auto declare = [&](ParameterSet& ps, ToolContext&) {
     std::string in;
     if (prescan(argc, argv, "--in", in)) (void)read_stage(in);  // missing, foreign or non-mhslide: exit 2 now

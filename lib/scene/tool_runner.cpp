@@ -49,11 +49,11 @@ bool prescan(int argc, char** argv, const std::string& name, std::string& value)
   return false;
 }
 
-void check_output_path(const std::string& out) {
+void check_output_path(const std::string& out, bool folder) {
   // Before any work: a folder (or nothing) as --out would only fail at the final rename.
   if (out.empty()) throw InputError("--out is empty: give the path of the output file (e.g. --out shake.h5)");
   struct stat ost{};
-  if (out.back() == '/' || (stat(out.c_str(), &ost) == 0 && S_ISDIR(ost.st_mode)))
+  if (!folder && (out.back() == '/' || (stat(out.c_str(), &ost) == 0 && S_ISDIR(ost.st_mode))))
     throw InputError("--out " + out + " is a folder: give a file path in it (e.g. --out " + out +
                      (out.back() == '/' ? "" : "/") + "state.h5)");
   std::string dir = ".";
@@ -179,7 +179,7 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
     }
     for (const CLI::Option* o : app.get_options())
       if (o->count() > 0 && !o->get_lnames().empty()) ctx.given.push_back(o->get_lnames().front());
-    check_output_path(ctx.out_path);
+    check_output_path(ctx.out_path, spec.output_is_folder);
     // --out naming the input (the same file by another spelling, or a link to it) would replace
     // the input the stage is still reading from: refused before anything runs.
     if (!ctx.in_path.empty() && !ctx.out_path.empty()) {

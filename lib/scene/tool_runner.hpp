@@ -18,6 +18,7 @@ struct ToolSpec {
   std::string description;  // first line of --help
   std::vector<std::string> input_stages;  // empty: the tool takes no --in
   bool input_required = false;
+  bool output_is_folder = false;  // --out names a folder the tool fills (postprocess), not a state file
 };
 
 struct ToolContext {
