@@ -389,6 +389,11 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
   if (resume) {
     rep = *resume;
     rep.resumed = true;
+    if (coupling) {
+      coupling->report.magnus_max_ratio = L.magnus_max_ratio;
+      coupling->report.magnus_fraction_above_005 = L.magnus_fraction_above_005;
+      coupling->report.max_drag_rate = L.max_drag_rate;
+    }
   } else {
     for (const char* name : kHistoryNames) {
       const std::string n = name;
@@ -616,6 +621,11 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
       if (checkpoint_clock.due(L.steps_done) || stop_here) {
         rep.steps = static_cast<long>(L.steps_done);
         rep.fluid_steps = static_cast<long>(L.fluid_steps);
+        if (coupling) {
+          L.magnus_max_ratio = coupling->report.magnus_max_ratio;
+          L.magnus_fraction_above_005 = coupling->report.magnus_fraction_above_005;
+          L.max_drag_rate = coupling->report.max_drag_rate;
+        }
         write_checkpoint(rep);
         checkpoint_clock.written();
         if (p.stop_after_checkpoint || stop_here) throw StopRequested{};

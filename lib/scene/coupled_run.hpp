@@ -103,6 +103,9 @@ struct CoupledLoopState {
   double energy_at_start = 0;    // kinetic + elastic at the run start, J/m
   double mass_residual_max = 0;
   double face_angle_before = 0;  // degrees, measured by the tool at the run start
+  // The coupling's last Magnus and drag measures (Coupling::report), which /history rows between
+  // fluid steps repeat: kept so the first rows after a resume are the uninterrupted run's.
+  double magnus_max_ratio = 0, magnus_fraction_above_005 = 0, max_drag_rate = 0;
   std::vector<uint64_t> monitor_ids;    // C and D disks (ids), in that order
   std::vector<double> monitor_origin;   // their (x, y) at the stage start
 };

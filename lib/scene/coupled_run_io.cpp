@@ -343,6 +343,9 @@ void write_checkpoint_extras(hid_t file, const CoupledRunReport& r, const DemSys
   h5::write_attribute(g, "energy_at_start", L.energy_at_start);
   h5::write_attribute(g, "face_angle_before", L.face_angle_before);
   h5::write_attribute(g, "mass_residual_max", L.mass_residual_max);
+  h5::write_attribute(g, "magnus_max_ratio", L.magnus_max_ratio);
+  h5::write_attribute(g, "magnus_fraction_above_005", L.magnus_fraction_above_005);
+  h5::write_attribute(g, "max_drag_rate", L.max_drag_rate);
   h5::write_attribute(g, "energy_residual_max_relative", r.energy_residual_max_relative);
   h5::write_1d(g, "monitor_ids", L.monitor_ids);
   h5::write_1d(g, "monitor_origin", L.monitor_origin);
@@ -396,6 +399,11 @@ void read_checkpoint(const std::string& path, CoupledRunReport& rep, DemSystem& 
   L.energy_at_start = h5::read_double_attribute(g, "energy_at_start");
   L.face_angle_before = h5::read_double_attribute(g, "face_angle_before");
   L.mass_residual_max = h5::read_double_attribute(g, "mass_residual_max");
+  // Checkpoints of before 2026-12-18 (evening) lack the coupling's measures: their first row after
+  // the resume shows 0 until the next fluid step.
+  for (auto [name, v] : {std::pair<const char*, double*>{"magnus_max_ratio", &L.magnus_max_ratio},
+                         {"magnus_fraction_above_005", &L.magnus_fraction_above_005}, {"max_drag_rate", &L.max_drag_rate}})
+    if (h5::has_attribute(g, name)) *v = h5::read_double_attribute(g, name);
   rep.energy_residual_max_relative = h5::read_double_attribute(g, "energy_residual_max_relative");
   L.monitor_ids = h5::read_1d<uint64_t>(g, "monitor_ids");
   L.monitor_origin = h5::read_1d<double>(g, "monitor_origin");

@@ -3,6 +3,7 @@
 // corrupted or foreign checkpoint.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -91,8 +92,16 @@ TEST_CASE("shake-couple --resume continues a checkpoint bit for bit; corrupted o
       CHECK(va == vb);  // bit for bit
     }
     CHECK(h5::read_1d<double>(a, "/particles/omega") == h5::read_1d<double>(b, "/particles/omega"));
-    for (const char* d : {"/history/time", "/history/acc_A", "/history/excess_pressure_max", "/history/energy_dashpot"})
-      CHECK(h5::read_1d<double>(a, d) == h5::read_1d<double>(b, d));
+    // Every /history column, NaN included, to the bit: the first row after the resume too (its
+    // magnus_max_ratio was 0.0 before the coupling's measures were checkpointed; issue 17).
+    const auto names = h5::child_names(a, "/history");
+    CHECK(names == h5::child_names(b, "/history"));
+    for (const auto& n : names) {
+      const auto va = h5::read_1d<double>(a, "/history/" + n), vb = h5::read_1d<double>(b, "/history/" + n);
+      INFO("/history/" << n);
+      REQUIRE(va.size() == vb.size());
+      CHECK(std::memcmp(va.data(), vb.data(), va.size() * sizeof(double)) == 0);
+    }
     CHECK(h5::read_2d<double>(a, "/fluid/excess_pressure").data == h5::read_2d<double>(b, "/fluid/excess_pressure").data);
     CHECK(h5::child_names(a, "/frames") == h5::child_names(b, "/frames"));
   }
