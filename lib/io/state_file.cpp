@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cmath>
 #include <cstring>
@@ -27,7 +28,39 @@ namespace fs = std::filesystem;
 
 // ---------------------------------------------------------------- helpers shared by both sides
 
-std::string temp_path_for(const std::string& path) { return path + ".tmp." + std::to_string(::getpid()); }
+// This host's name as a file-name part ('/' would make a folder of it).
+std::string host_name() {
+  char buf[256] = {0};
+  if (::gethostname(buf, sizeof buf - 1) != 0 || buf[0] == '\0') return "host";
+  std::string h = buf;
+  for (auto& c : h)
+    if (c == '/') c = '_';
+  return h;
+}
+
+// <path>.tmp.<host>.<pid>: the host tells a shared folder's temporaries of other machines apart.
+std::string temp_path_for(const std::string& path) { return path + ".tmp." + host_name() + "." + std::to_string(::getpid()); }
+
+// A killed run leaves its full-size temporary behind (issue 17). Before writing path, the
+// temporaries of path made on this host by processes that are gone are removed; another host's
+// (its pids mean nothing here) and a running process's are left alone.
+void remove_stale_temporaries(const std::string& path) {
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const std::string prefix = p.filename().string() + ".tmp." + host_name() + ".";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string pid_text = name.substr(prefix.size());
+    if (pid_text.size() > 9 || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::stol(pid_text);
+    if (pid <= 0 || pid == ::getpid() || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+    std::error_code rm;
+    if (fs::remove(entry.path(), rm))
+      log_info("removed " + entry.path().string() + ", the temporary of a run that ended without finishing");
+  }
+}
 
 // Flushes a closed file to disk before it is renamed into place, so a crash cannot leave a
 // renamed but empty file.
@@ -785,6 +818,8 @@ void write_state(const std::string& path, const DemSystem& sys, const StateHeade
   const std::string tmp = temp_path_for(path);
   const std::string xdmf = xdmf_path_for(path);
   const std::string xdmf_tmp = temp_path_for(xdmf);
+  remove_stale_temporaries(path);
+  remove_stale_temporaries(xdmf);
   try {
     {
       h5::Handle f = h5::create_file(tmp);

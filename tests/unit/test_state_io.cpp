@@ -632,3 +632,25 @@ TEST_CASE("a state with a NaN gravity, a zero scale_N, a wall at infinity or bre
   CHECK_THAT(message(good, nothing, rewrite_ids(H5T_NATIVE_DOUBLE, float_ids.data())), Contains("is not an integer dataset"));
   CHECK_THAT(message(good, nothing, rewrite_ids(H5T_NATIVE_INT64, negative_ids.data())), Contains("holds -5; ids must be >= 0"));
 }
+
+TEST_CASE("writing a state removes the temporaries of this host's finished runs, and only those", "[unit]") {
+  // A kill -9 mid-write leaves <path>.tmp.<host>.<pid> behind, full size (issue 17: one folder held
+  // seven). The next write of the same path removes those whose process is gone; a live process's
+  // and another host's (a shared folder) stay.
+  ScratchDir tmp("stale_temporaries");
+  const std::string path = tmp.file("state.h5");
+  char host[256] = {0};
+  REQUIRE(::gethostname(host, sizeof host - 1) == 0);
+  const std::string dead = path + ".tmp." + host + ".999999999";  // above any pid_max: no such process
+  const std::string live = path + ".tmp." + host + "." + std::to_string(::getppid());
+  const std::string other = path + ".tmp.some-other-host.123";
+  const std::string other_file = tmp.file("other.h5") + ".tmp." + host + ".999999999";
+  for (const auto& f : {dead, live, other, other_file}) std::ofstream(f) << "partial";
+  DemSystem sys = make_scene();
+  write_state(path, sys, {"deposit", 0.0, 9.81, 1.0}, {});
+  CHECK_FALSE(fs::exists(dead));
+  CHECK(fs::exists(live));
+  CHECK(fs::exists(other));
+  CHECK(fs::exists(other_file));  // another file's temporaries are that file's business
+  CHECK(fs::exists(path));
+}
