@@ -85,3 +85,8 @@ target_link_libraries(accuracy-bench PRIVATE mhslide SUNDIALS::cvode SUNDIALS::n
 # finer reference, from the shake-couple runs of bench/slope-accuracy.sh (make -f Makefile.cases slope-accuracy).
 add_executable(slope-accuracy bench/slope_accuracy.cpp)
 target_link_libraries(slope-accuracy PRIVATE mhslide)
+# fuzz-inputs (bench/fuzz_inputs.cpp): mutated states, checkpoints and case files against every tool
+# that reads them (issue 17; make -f Makefile.cases fuzz, and a seeded slice in the test suite).
+add_executable(fuzz-inputs bench/fuzz_inputs.cpp)
+target_link_libraries(fuzz-inputs PRIVATE mhslide)
+target_compile_definitions(fuzz-inputs PRIVATE MHSLIDE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")

@@ -135,6 +135,12 @@ void seismic_monitoring(const History& h, const Scale& s, Output& out) {
     for (const auto& [name, legend] : panel.columns) {
       const auto* v = h.find(name);
       if (!v) continue;
+      // A run shorter than an input period has no lock-in value yet (all NaN): gnuplot cannot draw
+      // a series without a point, so it is left out with a note.
+      if (std::none_of(v->begin(), v->end(), [](double x) { return std::isfinite(x); })) {
+        out.note("seismic: /history/" + name + " has no finite value yet (the run is shorter than its window): not drawn");
+        continue;
+      }
       std::vector<double> scaled;
       for (double x : *v) scaled.push_back(panel.factor * x);
       tab.add(name, scaled);
@@ -352,10 +358,15 @@ void other_histories(const History& h, const Scale& s, Output& out) {
     for (const auto& g : group) {
       std::vector<double> v;
       for (double x : *h.find(g)) v.push_back(factor * x);
-      tab.add(g, v);
       done.insert(g);
+      if (std::none_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
+        out.note("histories: /history/" + g + " has no finite value (e.g. a run shorter than its window): not drawn");
+        continue;
+      }
+      tab.add(g, v);
       p.series.push_back({"histories.csv", 2, static_cast<int>(tab.names.size()), enh(g), "lines lw 1.5"});
     }
+    if (p.series.empty()) continue;
     p.extra.push_back(group.size() > 1 ? "set key inside top left" : "unset key");
     if (base == "unbalanced_ratio") p.extra.insert(p.extra.end(), {"set logscale y", "set format y '10^{%L}'"});
     m.panels.push_back(p);

@@ -519,6 +519,30 @@ void refuse_deep_overlaps(const ParticleStore& p, const std::string& path) {
                    " (the file is damaged or hand-made; rerun the stage that wrote it)");
 }
 
+// A disk far outside its box is a damaged position, not a scene: the box and its fluid domain
+// extend at most about a box size beyond the walls (the paper's fluid grid reaches half a box width
+// beyond them), so a centre farther than one box size (width or height, the larger) outside the
+// walls' extent is refused. Without walls nothing is checked.
+void refuse_disks_far_outside(const ParticleStore& p, const std::vector<Wall>& walls, const std::string& path) {
+  if (walls.empty()) return;
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  for (const auto& w : walls)
+    for (const Vec2 e : {w.a, w.b}) {
+      x0 = std::min(x0, e.x);
+      x1 = std::max(x1, e.x);
+      y0 = std::min(y0, e.y);
+      y1 = std::max(y1, e.y);
+    }
+  const double margin = std::max(x1 - x0, y1 - y0);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.x[i] < x0 - margin || p.x[i] > x1 + margin || p.y[i] < y0 - margin || p.y[i] > y1 + margin) {
+      char where[200];
+      std::snprintf(where, sizeof where, " lies at (%.6g, %.6g) m, more than %.3g m outside the walls' extent x %.4g..%.4g, y %.4g..%.4g",
+                    p.x[i], p.y[i], margin, x0, x1, y0, y1);
+      throw InputError(path + ": disk id " + std::to_string(p.id[i]) + where + " (the file is damaged; rerun the stage that wrote it)");
+    }
+}
+
 void read_particles(hid_t f, const std::string& path, ParticleStore& p) {
   for (const char* name : {"id", "position", "velocity", "angle", "omega", "radius", "density"})
     require_dataset(f, path, std::string("/particles/") + name);
@@ -890,6 +914,7 @@ StateFile read_state(const std::string& path, DemSystem& sys, const std::vector<
   in.settings = sys.settings;
   read_particles(f, path, in.particles);
   in.walls = read_walls(f, path);
+  refuse_disks_far_outside(in.particles, in.walls, path);
   std::vector<BondState> contact_bonds;
   auto records = read_contacts(f, path, in.particles, in.walls.size(), out.contacts_skipped, contact_bonds);
   out.contacts_read = records.size();

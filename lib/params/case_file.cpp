@@ -68,6 +68,8 @@ std::vector<CaseEntry> case_section_entries(const std::string& text, const std::
     e.key = unquote(trim(line.substr(0, eq)));
     std::string v = trim(line.substr(eq + 1));
     e.line = lineno;
+    if (v.empty())
+      throw InputError(file + ":" + std::to_string(lineno) + ": '" + e.key + " =' has no value (give one, or delete the line)");
     if (v.size() >= 2 && v.front() == '[' && v.back() == ']') {
       std::string inner = v.substr(1, v.size() - 2), item, joined;
       std::istringstream items(inner);

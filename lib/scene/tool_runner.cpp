@@ -142,6 +142,10 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
         if (!opt)
           throw InputError(config + ":" + std::to_string(e.line) + ": unknown key '" + e.key + "' in [" + ctx.section +
                            "] (see " + me + " --help for the keys)");
+        // Checked even when the command line overrides the key: the case file is wrong either way.
+        if (e.is_bool && opt->get_expected_min() > 0)
+          throw InputError(config + ":" + std::to_string(e.line) + ": " + e.key + " = " + e.value + ", but " + e.key +
+                           " takes a value, not true or false (see " + me + " --help for its unit)");
         bool on_command_line = false;
         for (const auto& name : opt->get_lnames()) {
           std::string v;
@@ -150,9 +154,6 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
                                                                std::string(argv[k]) == "--no-" + name;
         }
         if (on_command_line) continue;
-        if (e.is_bool && opt->get_expected_min() > 0)
-          throw InputError(config + ":" + std::to_string(e.line) + ": " + e.key + " = " + e.value + ", but " + e.key +
-                           " takes a value, not true or false (see " + me + " --help for its unit)");
         if (e.is_bool) {
           // "--no-" + the hyphenated key, as ParameterSet::flag declares it (the option's last long
           // name is that negation itself, so it cannot be prefixed again).

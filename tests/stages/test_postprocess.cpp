@@ -606,3 +606,26 @@ TEST_CASE("postprocess refuses a state with a negative radius, a non-finite posi
   }
   std::filesystem::remove_all(work);
 }
+
+TEST_CASE("postprocess of a /fluid whose nx and ny multiply past 2^64 draws no fluid and says why, without crashing", "[stage]") {
+  // nx = ny = 2^32: nx ny wrapped to 0 and the fluid arrays were read past their end (issue 17).
+  const auto work = scratch("postprocess-grid-wrap");
+  const std::string in = (work / "shake.h5").string();
+  write_shake_file(in);
+  {
+    h5::Handle f(H5Fopen(in.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    h5::Handle g = h5::open_group(f, "/fluid");
+    for (const char* a : {"nx", "ny"}) {
+      H5Adelete(g, a);
+      h5::write_attribute(g, a, int64_t{1} << 32);
+    }
+  }
+  const auto out = work / "figures";
+  const std::string log = (work / "log").string();
+  CHECK(run(bin("postprocess") + " --in " + in + " --out " + out.string(), log) == 0);
+  std::ifstream n(out / "notes.txt");
+  const std::string notes((std::istreambuf_iterator<char>(n)), std::istreambuf_iterator<char>());
+  INFO(notes);
+  CHECK(notes.find("fluid not drawn") != std::string::npos);
+  std::filesystem::remove_all(work);
+}

@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include <hdf5.h>
+#include <signal.h>
+#include <unistd.h>
 
 #include "io/hdf5.hpp"
 #include "stage_helpers.hpp"
@@ -25,6 +27,17 @@ std::string shake_options(const std::string& in, const std::string& out) {
   return bin("shake-couple") + " --in " + in + " --out " + out +
          " --fluid_x0 -0.1 --fluid_width 0.6 --fluid_height 0.30 --fluid_nx 20 --fluid_ny 10 --threads 1"
          " --duration 2 --frame_times 1";
+}
+// The same /history columns in both files, each equal to the bit (NaN included).
+void check_same_history(hid_t a, hid_t b) {
+  const auto names = h5::child_names(a, "/history");
+  CHECK(names == h5::child_names(b, "/history"));
+  for (const auto& n : names) {
+    const auto va = h5::read_1d<double>(a, "/history/" + n), vb = h5::read_1d<double>(b, "/history/" + n);
+    INFO("/history/" << n);
+    REQUIRE(va.size() == vb.size());
+    CHECK(std::memcmp(va.data(), vb.data(), va.size() * sizeof(double)) == 0);
+  }
 }
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
@@ -94,14 +107,7 @@ TEST_CASE("shake-couple --resume continues a checkpoint bit for bit; corrupted o
     CHECK(h5::read_1d<double>(a, "/particles/omega") == h5::read_1d<double>(b, "/particles/omega"));
     // Every /history column, NaN included, to the bit: the first row after the resume too (its
     // magnus_max_ratio was 0.0 before the coupling's measures were checkpointed; issue 17).
-    const auto names = h5::child_names(a, "/history");
-    CHECK(names == h5::child_names(b, "/history"));
-    for (const auto& n : names) {
-      const auto va = h5::read_1d<double>(a, "/history/" + n), vb = h5::read_1d<double>(b, "/history/" + n);
-      INFO("/history/" << n);
-      REQUIRE(va.size() == vb.size());
-      CHECK(std::memcmp(va.data(), vb.data(), va.size() * sizeof(double)) == 0);
-    }
+    check_same_history(a, b);
     CHECK(h5::read_2d<double>(a, "/fluid/excess_pressure").data == h5::read_2d<double>(b, "/fluid/excess_pressure").data);
     CHECK(h5::child_names(a, "/frames") == h5::child_names(b, "/frames"));
   }
@@ -299,5 +305,65 @@ TEST_CASE("no tool loses a user's file: --out as the case file, a folder, empty,
   refused("--in " + ckpt + " --out " + out, "is the checkpoint of --out");
   CHECK(fs::file_size(ckpt) == size);
   CHECK_FALSE(fs::exists(out));
+  fs::remove_all(work);
+}
+
+TEST_CASE("a seeded slice of the hostile-input harness: no signal, no time-out, every invalid input refused with exit 2, nothing modified or left", "[stage]") {
+  // 44 inputs, four of each mutation family (truncations, flipped bytes, dropped and mis-shaped
+  // datasets, NaN/inf/negative values, root attributes, ids, overlaps, huge headers, damaged
+  // checkpoints, broken case files); the full target is make -f Makefile.cases fuzz (docs/reliability.md).
+  const auto work = scratch("fuzz-slice");
+  const std::string log = (work / "log").string();
+  const int rc = run(bin("fuzz-inputs") + " --count 44 --seed 1 --timeout 60 --work " + (work / "w").string(), log);
+  INFO(slurp(log));
+  CHECK(rc == 0);
+  fs::remove_all(work);
+}
+
+TEST_CASE("shake-couple stopped three times and killed once still ends bit for bit in every /history column", "[stage]") {
+  // Issue 17: a long run is split over sessions, and a session may end with kill -9. Stops after the
+  // 1st, 2nd and 3rd checkpoint (each resume stops again at its next one), then a kill -9 while
+  // running after a 4th, then a resume to the end: the state and every /history column (NaN
+  // included) are those of the uninterrupted run, and no temporary is left.
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("resume-many");
+  const std::string in = (dir / "consolidate.h5").string();
+  const std::string whole = (work / "whole.h5").string(), parts = (work / "parts.h5").string();
+  const std::string ckpt = (work / "parts.checkpoint.h5").string();
+  const std::string every = " --checkpoint_every_steps 300";
+  REQUIRE(run(shake_options(in, whole) + every, (work / "log.whole").string()) == 0);
+  REQUIRE(run(shake_options(in, parts) + every + " --stop_after_checkpoint", (work / "log.1").string()) == 0);
+  for (int k = 2; k <= 3; ++k)
+    REQUIRE(run(shake_options(in, parts) + every + " --resume --stop_after_checkpoint", (work / ("log." + std::to_string(k))).string()) == 0);
+  REQUIRE(fs::exists(ckpt));
+  // The kill: a resumed run in the background, killed once its next checkpoint is in place.
+  const auto written = fs::last_write_time(ckpt);
+  const std::string pidfile = (work / "pid").string();
+  REQUIRE(std::system(("(" + shake_options(in, parts) + every + " --resume > " + (work / "log.4").string() +
+                       " 2>&1 & echo $! > " + pidfile + ")").c_str()) == 0);
+  long pid = 0;
+  for (int i = 0; i < 400 && pid == 0; ++i) {
+    std::ifstream(pidfile) >> pid;
+    if (pid == 0) ::usleep(10000);
+  }
+  REQUIRE(pid > 0);
+  bool killed = false;
+  for (int i = 0; i < 3000 && !killed; ++i) {  // up to 30 s
+    std::error_code ec;
+    if (fs::exists(ckpt) && fs::last_write_time(ckpt, ec) != written) {
+      ::kill(static_cast<pid_t>(pid), SIGKILL);
+      killed = true;
+    }
+    ::usleep(10000);
+  }
+  ::usleep(200000);
+  if (!killed) WARN("the run ended before its next checkpoint: no kill happened");
+  REQUIRE(run(shake_options(in, parts) + every + " --resume", (work / "log.5").string()) == 0);
+  auto a = h5::open_file(whole), b = h5::open_file(parts);
+  CHECK(h5::read_2d<double>(a, "/particles/position").data == h5::read_2d<double>(b, "/particles/position").data);
+  check_same_history(a, b);
+  a = {};
+  b = {};
+  for (const auto& e : fs::directory_iterator(work)) CHECK(e.path().filename().string().find(".tmp.") == std::string::npos);
   fs::remove_all(work);
 }

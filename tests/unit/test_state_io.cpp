@@ -590,6 +590,10 @@ TEST_CASE("a state with a NaN gravity, a zero scale_N, a wall at infinity or bre
   CHECK_THAT(message({"deposit", 0.0, 9.81, 0.0}, nothing), Contains("scale_N"));
   CHECK_THAT(message({"deposit", -1.0, 9.81, 1.0}, nothing), Contains("root attribute time"));
   CHECK_THAT(message(good, [](DemSystem& s) { s.walls[0].b.x = INFINITY; }), Contains("non-finite end"));
+  // A finite position kilometres outside the box (a flipped exponent bit): refused; one box size
+  // outside the walls is the limit (the fluid domain reaches half a box width beyond them).
+  CHECK_THAT(message(good, [](DemSystem& s) { s.particles.x[3] = -2.0e4; }), Contains("outside the walls' extent"));
+  CHECK(message(good, [](DemSystem& s) { s.particles.y[3] += 0.05; }).empty());
   // /bonds/breaks/position rewritten as (1, 0): an error naming the dataset and the shape needed.
   const std::string shape = message(good, with_breaks, [](const std::string& path) {
     h5::Handle f(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
