@@ -293,6 +293,32 @@ TEST_CASE("no tool loses a user's file: --out as the case file, a folder, empty,
     CHECK(slurp(cfg) == text);
   };
   refused("--in " + in + " --out " + cfg, "is the case file");
+  // Every tool shares the check (tool_runner): the case file as --out, and a symlink to the input.
+  const std::string all = (work / "all.toml").string();
+  const std::string all_text = "[deposit]\n[carve-slope]\n[consolidate]\n[calibrate-biaxial]\n[shake-couple]\n";
+  std::ofstream(all) << all_text;
+  for (const auto& [tool, input] : std::vector<std::pair<std::string, std::string>>{
+           {"deposit", ""}, {"carve-slope", "deposit.h5"}, {"consolidate", "carve.h5"}, {"calibrate-biaxial", ""},
+           {"shake-couple", "consolidate.h5"}}) {
+    const std::string log = (work / "log.tool").string();
+    const std::string with_in = input.empty() ? "" : " --in " + (dir / input).string();
+    CHECK(run(bin(tool) + " --config " + all + with_in + " --out " + all, log) == 2);
+    INFO(tool << ": " << slurp(log));
+    CHECK(slurp(log).find("is the case file") != std::string::npos);
+    CHECK(slurp(all) == all_text);
+  }
+  for (const auto& [tool, input] : std::vector<std::pair<std::string, std::string>>{
+           {"carve-slope", "deposit.h5"}, {"consolidate", "carve.h5"}, {"shake-couple", "consolidate.h5"}}) {
+    const std::string copy = (work / input).string(), link = (work / ("link-" + input)).string();
+    fs::copy_file(dir / input, copy);
+    fs::create_symlink(copy, link);
+    const std::string bytes = slurp(copy);
+    const std::string log = (work / "log.link").string();
+    CHECK(run(bin(tool) + " --in " + copy + " --out " + link + " --threads 1", log) == 2);
+    INFO(tool << ": " << slurp(log));
+    CHECK(slurp(log).find("is the input file") != std::string::npos);
+    CHECK(slurp(copy) == bytes);
+  }
   fs::create_directories(work / "adir");
   refused("--in " + in + " --out " + (work / "adir").string(), "is a folder");
   refused("--in " + in + " --out " + (work / "adir").string() + "/", "is a folder");
