@@ -373,6 +373,15 @@ CoupledRunReport run_coupled(DemSystem& sys, Fluid* fluid, Coupling* coupling, c
   const double N = p.scale_N > 0 ? p.scale_N : 1.0;
   const BaseMotion motion = make_base_motion(p.shaking, N);
   if (motion.enabled()) log_info("shake-couple: " + motion.describe());
+  // Disks that leave the fluid domain sideways, or fall or fly a domain height beyond it, are
+  // removed at the next neighbour rebuild, logged and counted (/history/particles_removed): outside
+  // the grid they would feel no water and, beside the box, fall for ever. With the fluid off the
+  // case's grid is the domain all the same.
+  sys.settings.use_domain = true;
+  sys.settings.domain_x0 = p.fluid_params.x0;
+  sys.settings.domain_x1 = p.fluid_params.x0 + p.fluid_params.width;
+  sys.settings.domain_y0 = p.fluid_params.y0 - p.fluid_params.height;
+  sys.settings.domain_y1 = p.fluid_params.y0 + 2.0 * p.fluid_params.height;
   sys.buoyancy.enabled = !fluid && p.static_buoyancy;
   sys.buoyancy.sea_level = p.sea_level;
   // The sea water of the case, fluid or not (with the fluid off these were the struct's defaults,

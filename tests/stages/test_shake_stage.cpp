@@ -393,3 +393,32 @@ TEST_CASE("shake-couple stopped three times and killed once still ends bit for b
   for (const auto& e : fs::directory_iterator(work)) CHECK(e.path().filename().string().find(".tmp.") == std::string::npos);
   fs::remove_all(work);
 }
+
+TEST_CASE("shake-couple removes a disk that leaves the fluid domain, logs it and counts it in /history/particles_removed", "[stage]") {
+  // A disk beside the box and outside the grid (x = 0.55 m; the grid ends at 0.5 m) feels no water
+  // and would fall for ever: it is removed at the first neighbour rebuild, named in the log.
+  const auto dir = tiny_slope_dir();
+  const auto work = scratch("shake-escape");
+  const std::string in = (work / "in.h5").string(), out = (work / "out.h5").string();
+  fs::copy_file(dir / "consolidate.h5", in);
+  std::size_t n = 0;
+  {
+    h5::Handle f(H5Fopen(in.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
+    auto pos = h5::read_2d<double>(f, "/particles/position");
+    n = pos.rows;
+    pos.data[0] = 0.55;  // disk 0, beside the right wall (x = 0.40 m), above the floor
+    pos.data[1] = 0.05;
+    h5::Handle d(H5Dopen2(f, "/particles/position", H5P_DEFAULT), H5Dclose);
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, pos.data.data());
+    H5Ldelete(f, "/state", H5P_DEFAULT);  // the stored neighbour lists no longer match
+  }
+  REQUIRE(run(shake_options(in, out) + " --shaking off", (work / "log").string()) == 0);
+  const std::string said = slurp((work / "log").string());
+  INFO(said);
+  CHECK(said.find("left the domain") != std::string::npos);
+  auto f = h5::open_file(out);
+  CHECK(h5::read_1d<double>(f, "/particles/radius").size() == n - 1);
+  CHECK(h5::read_1d<double>(f, "/history/particles_removed").back() == 1.0);
+  f = {};
+  fs::remove_all(work);
+}
