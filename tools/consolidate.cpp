@@ -79,9 +79,7 @@ int main(int argc, char** argv) {
       write_slope(f, g);
       write_consolidate_report(f, rep);
     });
-    std::error_code ec;
-    std::filesystem::remove(checkpoint_path, ec);
-    std::filesystem::remove(xdmf_path_for(checkpoint_path), ec);
+    remove_checkpoint_files(checkpoint_path);
   };
   return run_tool(argc, argv, spec, declare, body);
 }

@@ -74,9 +74,7 @@ int main(int argc, char** argv) {
     h.scale_N = 1.0;
     std::vector<ProvenanceEntry> prov{ctx.provenance("ok")};
     write_state(ctx.out_path, sys, h, prov, [&](hid_t file) { write_deposit_report(file, rep); });
-    std::error_code ec;
-    std::filesystem::remove(checkpoint_path, ec);
-    std::filesystem::remove(xdmf_path_for(checkpoint_path), ec);
+    remove_checkpoint_files(checkpoint_path);
   };
   return run_tool(argc, argv, spec, declare, body);
 }

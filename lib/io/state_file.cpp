@@ -41,6 +41,17 @@ std::string host_name() {
 // <path>.tmp.<host>.<pid>: the host tells a shared folder's temporaries of other machines apart.
 std::string temp_path_for(const std::string& path) { return path + ".tmp." + host_name() + "." + std::to_string(::getpid()); }
 
+// Whether process pid still runs: kill(pid, 0) answers for zombies too (a killed run whose parent
+// has not reaped it, e.g. under a container's init), so /proc's state 'Z' counts as gone.
+bool process_alive(long pid) {
+  if (::kill(static_cast<pid_t>(pid), 0) != 0) return errno != ESRCH;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text;
+  if (!std::getline(stat, text)) return true;
+  const auto close = text.rfind(')');  // the command name may hold spaces and parentheses
+  return !(close != std::string::npos && close + 2 < text.size() && text[close + 2] == 'Z');
+}
+
 // A killed run leaves its full-size temporary behind (issue 17). Before writing path, the
 // temporaries of path made on this host by processes that are gone are removed; another host's
 // (its pids mean nothing here) and a running process's are left alone.
@@ -55,7 +66,7 @@ void remove_stale_temporaries(const std::string& path) {
     const std::string pid_text = name.substr(prefix.size());
     if (pid_text.size() > 9 || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
     const long pid = std::stol(pid_text);
-    if (pid <= 0 || pid == ::getpid() || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+    if (pid <= 0 || pid == ::getpid() || process_alive(pid)) continue;
     std::error_code rm;
     if (fs::remove(entry.path(), rm))
       log_info("removed " + entry.path().string() + ", the temporary of a run that ended without finishing");
@@ -826,6 +837,14 @@ std::pair<bool, bool> read_engine_state(hid_t f, const std::string& path, DemSys
 }
 
 }  // namespace
+
+void remove_checkpoint_files(const std::string& checkpoint_path) {
+  std::error_code ec;
+  fs::remove(checkpoint_path, ec);
+  fs::remove(xdmf_path_for(checkpoint_path), ec);
+  remove_stale_temporaries(checkpoint_path);
+  remove_stale_temporaries(xdmf_path_for(checkpoint_path));
+}
 
 std::string xdmf_path_for(const std::string& h5_path) {
   const std::string ext = ".h5";

@@ -72,5 +72,8 @@ std::string read_stage(const std::string& path);
 
 // The sidecar's path: <path without .h5>.xdmf (or <path>.xdmf when path does not end in .h5).
 std::string xdmf_path_for(const std::string& h5_path);
+// Once a run's output is safely in place: its checkpoint, the checkpoint's sidecar, and the
+// temporaries of both that runs of this host killed mid-write left behind.
+void remove_checkpoint_files(const std::string& checkpoint_path);
 
 }  // namespace mhslide

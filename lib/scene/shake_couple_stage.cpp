@@ -252,9 +252,7 @@ void run_shake_couple_stage(ToolContext& ctx, CoupledRunParams& p, DemSettings& 
       h5::write_attribute(g, "face_angle_after", face_after);
     }
   });
-  std::error_code ec;
-  std::filesystem::remove(p.checkpoint_path, ec);
-  std::filesystem::remove(xdmf_path_for(p.checkpoint_path), ec);
+  remove_checkpoint_files(p.checkpoint_path);
 }
 
 }  // namespace mhslide
