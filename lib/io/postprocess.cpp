@@ -13,6 +13,7 @@
 #include "core/error.hpp"
 #include "io/figures.hpp"
 #include "io/hdf5.hpp"
+#include "io/xdmf_sidecar.hpp"
 #include "io/postprocess_common.hpp"
 #include "io/state_file.hpp"
 
@@ -395,24 +396,6 @@ Snapshot read_snapshot(const Input& in, std::size_t k, std::vector<std::string>&
 }
 
 // ---------------------------------------------------------------- XDMF
-
-namespace {
-
-std::string xml_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '&': o += "&amp;"; break;
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
-    }
-  }
-  return o;
-}
-
-}  // namespace
 
 void write_frames_xdmf(const Input& in, const std::vector<SnapshotInfo>& snaps, const std::string& h5_reference,
                        Output& out) {
