@@ -5,7 +5,7 @@
 // runs the tool that reads it under a time limit, and fails on any signal, any time-out, any exit
 // other than 2 for an input labelled invalid, any change to the input, and any file left behind by
 // a refused run or any temporary left by any run.
-//   fuzz-inputs [--count N] [--seed S] [--timeout SECONDS] [--work DIR] [--table FILE.md]
+//   fuzz-inputs [--count N] [--seed S] [--timeout SECONDS] [--work DIR] [--table FILE.md] [--bin DIR]
 // Exit 0 when nothing failed, 1 otherwise; the table per mutation family goes to stdout (and FILE).
 #include <hdf5.h>
 #include <sys/wait.h>
@@ -29,7 +29,10 @@
 
 namespace fs = std::filesystem;
 using namespace mhslide;
-using mhslide::testing::bin;
+// The tools under test: this build's unless --bin names another build's bin folder (to measure an
+// older commit against the same inputs).
+std::string g_bin_dir = MHSLIDE_BIN_DIR;
+std::string bin(const std::string& tool) { return g_bin_dir + "/" + tool; }
 
 namespace {
 
@@ -354,6 +357,7 @@ int main(int argc, char** argv) {
     else if (a == "--timeout") timeout = std::stol(v);
     else if (a == "--work") work = v;
     else if (a == "--table") table = v;
+    else if (a == "--bin") g_bin_dir = v;
     else { std::fprintf(stderr, "fuzz-inputs: unknown option %s\n", a.c_str()); return 2; }
   }
   fs::create_directories(work);
