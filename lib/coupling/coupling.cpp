@@ -66,19 +66,6 @@ long chunks_of_row(long j, long nchunks, const std::vector<long>& band, std::vec
   return nf;
 }
 
-// The fluid velocity at grid coordinates (fi, fj) = ((x - x0)/dx, (y - y0)/dy), bilinear from the
-// faces: Fluid::velocity_at, with the coordinates the caller already has.
-inline double bilinear(const double* f, long ni, long nj, double ai, double aj) {
-  ai = std::clamp(ai, 0.0, static_cast<double>(ni - 1));
-  aj = std::clamp(aj, 0.0, static_cast<double>(nj - 1));
-  const long i0 = std::min(static_cast<long>(ai), ni - 2 < 0 ? 0 : ni - 2);
-  const long j0 = std::min(static_cast<long>(aj), nj - 2 < 0 ? 0 : nj - 2);
-  const double wa = ai - i0, wb = aj - j0;
-  const double* row0 = f + j0 * ni + i0;
-  const double* row1 = row0 + ni;
-  return (1 - wa) * (1 - wb) * row0[0] + wa * (1 - wb) * row0[1] + (1 - wa) * wb * row1[0] + wa * wb * row1[1];
-}
-
 }  // namespace
 
 void Coupling::map_particles_to_fluid(const DemSystem& sys, Fluid& fluid) {
@@ -346,8 +333,9 @@ void Coupling::fluid_forces_on_particles(DemSystem& sys, Fluid& fluid) {
         const double scale = to_disk ? 1.5 / d : 1.0;
         const double rate_per_k = to_disk ? 1.0 / rho_p : vs / (rho_p * kPi * r * r);
         scales[k] = scale;
-        const double ux = bilinear(U, nx + 1, ny, fi, fj - 0.5);
-        const double uy = bilinear(V, nx, ny + 1, fi - 0.5, fj);
+        // The fluid velocity at the disk (Fluid::velocity_at with the grid coordinates at hand).
+        const double ux = bilinear_on_grid(U, nx + 1, ny, fi, fj - 0.5);
+        const double uy = bilinear_on_grid(V, nx, ny + 1, fi - 0.5, fj);
         const double wx = ux - PVX[i], wy = uy - PVY[i], w = std::sqrt(wx * wx + wy * wy);
         wxs[k] = wx;
         wys[k] = wy;

@@ -16,6 +16,7 @@
 
 #include "fluid/sea_water.hpp"
 #include "fluid/fluid_regime.hpp"
+#include "fluid/grid_interpolation.hpp"
 #include "fluid/pressure_solver.hpp"
 
 namespace mhslide {
@@ -145,18 +146,9 @@ class Fluid {
 inline void Fluid::velocity_at(double x, double y, double& ux, double& uy) const {
   const auto& s = state;
   // u on x-faces at (x0 + i dx, y0 + (j + 1/2) dy); v on y-faces at (x0 + (i + 1/2) dx, y0 + j dy).
-  auto bilinear = [](const std::vector<double>& f, long ni, long nj, double fi, double fj) {
-    fi = std::clamp(fi, 0.0, static_cast<double>(ni - 1));
-    fj = std::clamp(fj, 0.0, static_cast<double>(nj - 1));
-    const long i0 = std::min(static_cast<long>(fi), ni - 2 < 0 ? 0 : ni - 2), j0 = std::min(static_cast<long>(fj), nj - 2 < 0 ? 0 : nj - 2);
-    const double a = fi - i0, b = fj - j0;
-    const double* row0 = f.data() + j0 * ni + i0;
-    const double* row1 = row0 + ni;
-    return (1 - a) * (1 - b) * row0[0] + a * (1 - b) * row0[1] + (1 - a) * b * row1[0] + a * b * row1[1];
-  };
   const double fi = (x - s.x0) * (1.0 / s.dx), fj = (y - s.y0) * (1.0 / s.dy);
-  ux = bilinear(s.u, s.nx + 1, s.ny, fi, fj - 0.5);
-  uy = bilinear(s.v, s.nx, s.ny + 1, fi - 0.5, fj);
+  ux = bilinear_on_grid(s.u.data(), s.nx + 1, s.ny, fi, fj - 0.5);
+  uy = bilinear_on_grid(s.v.data(), s.nx, s.ny + 1, fi - 0.5, fj);
 }
 
 inline void Fluid::excess_pressure_gradient_in_cell(long i, long j, double& gx, double& gy) const {
