@@ -107,18 +107,23 @@ class Generator {
     bases_.push_back({"shake", shake_, bin("postprocess") + " --in IN --out OUT"});
     bases_.push_back({"shake-continued", shake_, bin("shake-couple") + " --in IN --out OUT --duration 0.05" + shake_opts});
     ckpt_cmd_ = bin("shake-couple") + " --in " + (fx_ / "consolidate.h5").string() + " --out OUT --duration 1 --checkpoint_every_steps 200 --resume" + shake_opts;
+    // The checkpoint cases all run in one folder with one --out, the one the base checkpoint was
+    // written for: its fingerprint holds the command line, and a checkpoint of another --out is
+    // refused for that before any of its numbers are read.
     ckpt_ = work_ / "base-ckpt.h5";
+    fs::create_directories(checkpoint_dir());
     if (!fs::exists(ckpt_)) {
-      const fs::path out = work_ / "ckpt-maker.h5";
       std::string cmd = ckpt_cmd_;
-      cmd.replace(cmd.find("OUT"), 3, out.string());
+      cmd.replace(cmd.find("OUT"), 3, (checkpoint_dir() / "out.h5").string());
       if (testing::run(cmd + " --stop_after_checkpoint", (work_ / "base-ckpt.log").string()) != 0)
         throw std::runtime_error("could not make the base checkpoint");
-      fs::rename(work_ / "ckpt-maker.checkpoint.h5", ckpt_);
-      fs::remove(work_ / "ckpt-maker.checkpoint.xdmf");
+      fs::rename(checkpoint_dir() / "out.checkpoint.h5", ckpt_);
+      fs::remove(checkpoint_dir() / "out.checkpoint.xdmf");
     }
     case_text_ = slurp(fx_ / "case.toml");
   }
+
+  fs::path checkpoint_dir() const { return work_ / "checkpoint-runs"; }
 
   Case next(long k) {
     static const std::vector<std::string> families{"truncate", "flip", "drop", "reshape", "value", "root", "ids", "overlap", "huge", "checkpoint", "case-file"};
@@ -368,7 +373,7 @@ int main(int argc, char** argv) {
   Outcome total;
   for (long k = 0; k < count; ++k) {
     Case c = gen.next(k);
-    const fs::path run_dir = work / ("run-" + std::to_string(k));
+    const fs::path run_dir = c.checkpoint ? gen.checkpoint_dir() : work / ("run-" + std::to_string(k));
     fs::remove_all(run_dir);
     fs::create_directories(run_dir);
     const fs::path out = run_dir / (c.command.find("postprocess") != std::string::npos ? "figures" : "out.h5");
