@@ -145,9 +145,7 @@ void run_shake_couple_stage(ToolContext& ctx, CoupledRunParams& p, DemSettings& 
   StateFile in = read_state(ctx.in_path, sys, {"deposit", "carve-slope", "consolidate", "shake-couple"});
   reconcile_contact_law(in, ctx, settings.jiang);
   sys.settings.jiang = settings.jiang;
-  std::string input_identity = std::to_string(sys.particles.size()) + "|" + std::to_string(in.header.time) + "|" +
-                               (in.provenance.empty() ? std::string() : in.provenance.back().finished);
-  p.fingerprint = input_identity + "|" + checkpoint_fingerprint(ctx);
+  p.fingerprint = input_identity(in, sys.particles.size()) + "|" + checkpoint_fingerprint(ctx);
   std::string source = ctx.in_path;
   if (resuming) {
     sys = DemSystem{};

@@ -77,7 +77,8 @@ int run_tool(int argc, char** argv, const ToolSpec& spec,
   for (int k = 0; k < argc; ++k) ctx.command_line += (k ? " " : "") + std::string(argv[k]);
 
   CLI::App app{spec.description + "\nUnits are SI at model scale unless an option says prototype. Options override "
-               "the case file (--config, section [" + spec.name + "] or --section)."};
+               "the case file (--config, section [" + spec.name + "] or --section). --parameters-markdown prints the "
+               "parameter table (key, unit, default, allowed, meaning; docs/parameters.md) and exits."};
   app.set_version_flag("--version", std::string(me) + " (mhslide " + kVersion + ", git " + kGitHash + ")");
   app.add_option("--config", ctx.config_path, "Case file (TOML); its section [--section] supplies the options");
   ctx.section = spec.name;
